@@ -1,0 +1,264 @@
+"""The ``artmap`` command line: one entry point, one sub-command per job.
+
+Known errors (:class:`artmap.errors.ArtmapError`) become one clear red line
+and the error's exit code; anything else is a bug and keeps its traceback.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+import yaml
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from artmap import __version__
+from artmap.config import ArtmapConfig, config_from_dict, config_to_dict, dump_config, load_config
+from artmap.core.types import SensorSetup
+from artmap.errors import ArtmapError
+
+app = typer.Typer(
+    name="artmap",
+    help="Multi-modal (RGB-D camera + lidar) semantic artifact mapping for mobile robots.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+config_app = typer.Typer(help="Show and check configurations.", no_args_is_help=True)
+app.add_typer(config_app, name="config")
+
+console = Console()
+err_console = Console(stderr=True)
+
+
+def _version(value: bool) -> None:
+    if value:
+        console.print(f"artmap {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version.")
+    ] = False,
+    verbose: Annotated[bool, typer.Option("--verbose", "-v", help="Log debug messages.")] = False,
+) -> None:
+    logging.basicConfig(
+        level=logging.DEBUG if verbose else logging.WARNING,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
+
+
+def _load(
+    config: Path | None, sensors: SensorSetup | None, overrides: dict | None = None
+) -> ArtmapConfig:
+    cfg = load_config(config) if config is not None else ArtmapConfig()
+    data = config_to_dict(cfg)
+    if sensors is not None:
+        data["sensors"] = sensors.value
+    for key, value in (overrides or {}).items():
+        data.setdefault(key, {}).update(value)
+    return config_from_dict(data, str(config) if config else "<defaults>")
+
+
+def write_run_files(out: Path, cfg: ArtmapConfig, info: dict) -> None:
+    """Store the effective config and the artmap version beside a run's outputs."""
+    from artmap.io.atomic import atomic_write_text
+
+    atomic_write_text(
+        out / "config.yaml", f"# effective config, artmap {__version__}\n" + dump_config(cfg)
+    )
+    atomic_write_text(
+        out / "run.json", json.dumps({"artmap_version": __version__, **info}, indent=2) + "\n"
+    )
+
+
+# ----------------------------------------------------------------------------- example
+
+
+@app.command()
+def example(
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path(
+        "artmap-example"
+    ),
+    sensors: Annotated[
+        SensorSetup | None, typer.Option(help="camera | lidar | fusion (default: the config's).")
+    ] = None,
+    frames: Annotated[int, typer.Option(min=1, help="Frames along the path.")] = 80,
+    seed: Annotated[int, typer.Option(help="Sensor-noise seed.")] = 0,
+    config: Annotated[Path | None, typer.Option("--config", "-c", help="YAML config file.")] = None,
+) -> None:
+    """Map the built-in example: a rendered room with eight objects, seen along a loop.
+
+    Writes artifacts.yaml, ground_truth.yaml, config.yaml and run.json into OUT
+    and prints each object's localization error.
+    """
+    from artmap.io.atomic import atomic_write_text
+    from artmap.mapper import Mapper
+    from artmap.sim.synthetic import example_path, example_scene
+
+    cfg = _load(config, sensors, {"manager": {"stabilizer": "inline"}})
+    scene = example_scene(seed=seed)
+    mapper = Mapper(cfg)
+    t0 = time.perf_counter()
+    t_map = 0.0
+    with _progress() as progress:
+        task = progress.add_task("mapping", total=frames, artifacts=0)
+        for i, T_map_base in enumerate(example_path(frames)):
+            rendered = scene.render(T_map_base, stamp=i * 100_000_000)  # 10 Hz
+            t = time.perf_counter()
+            mapper.process(rendered.frame, rendered.detections, on_error="skip")
+            t_map += time.perf_counter() - t
+            progress.update(task, advance=1, artifacts=len(mapper.stable_artifacts()))
+    artifacts = mapper.finalize()
+    out.mkdir(parents=True, exist_ok=True)
+    map_path = mapper.save(out / "artifacts.yaml")
+    gt = [
+        {
+            "id": b.instance_id,
+            "class": b.class_name,
+            "position": [float(x) for x in b.center],
+            "radius": b.radius,
+        }
+        for b in scene.objects
+    ]
+    atomic_write_text(
+        out / "ground_truth.yaml",
+        yaml.safe_dump({"frame_id": "map", "objects": gt}, sort_keys=False),
+    )
+    write_run_files(
+        out,
+        cfg,
+        {
+            "command": "example",
+            "frames": frames,
+            "seed": seed,
+            "stats": mapper.stats.__dict__,
+            "mapping_ms_per_frame": 1e3 * t_map / frames,
+        },
+    )
+    table = Table(
+        title=f"example ({cfg.sensors.value}): {len(artifacts)} artifacts for {len(gt)} objects"
+    )
+    for col in ("object", "class", "truth [m]", "artifact", "error xy [m]", "found"):
+        table.add_column(col)
+    found = 0
+    for obj in scene.objects:
+        same = [a for a in artifacts if a.class_name == obj.class_name]
+        errs = [float(np.linalg.norm(a.position[:2] - np.asarray(obj.center[:2]))) for a in same]
+        k = int(np.argmin(errs)) if errs else -1
+        err = errs[k] if errs else math.inf
+        ok = err < obj.radius
+        found += ok
+        table.add_row(
+            str(obj.instance_id),
+            obj.class_name,
+            f"{obj.center[0]:.2f}, {obj.center[1]:.2f}",
+            str(same[k].id) if errs else "-",
+            f"{err:.3f}" if errs else "-",
+            "yes" if ok else "no",
+        )
+    console.print(table)
+    console.print(
+        f"found {found}/{len(gt)} objects (within their radius); mapping {1e3 * t_map / frames:.1f} ms/frame; "
+        f"total {time.perf_counter() - t0:.1f} s; map written to {map_path}"
+    )
+
+
+def _progress() -> Progress:
+    return Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("artifacts {task.fields[artifacts]}"),
+        TimeElapsedColumn(),
+        console=err_console,
+        transient=False,
+    )
+
+
+# ----------------------------------------------------------------------------- show
+
+
+@app.command()
+def show(path: Annotated[Path, typer.Argument(help="An artifacts map YAML.")]) -> None:
+    """Print the artifacts of a saved map."""
+    from artmap.io.map_yaml import load_map
+
+    m = load_map(path)
+    table = Table(
+        title=f"{path} — {len(m.artifacts)} artifacts, frame '{m.frame_id}', {m.generator}"
+    )
+    for col in ("id", "class", "x", "y", "z", "radius", "φ [deg]", "obs", "sensors"):
+        table.add_column(col, justify="right" if col not in ("class", "sensors") else "left")
+    for a in m.artifacts:
+        x, y, z = (float(v) for v in a.position)
+        table.add_row(
+            str(a.id), a.class_name, f"{x:.2f}", f"{y:.2f}", f"{z:.2f}", f"{a.radius:.2f}",
+            f"{math.degrees(a.view_angle):.0f}", str(a.observations), ",".join(a.sensors),
+        )  # fmt: skip
+    console.print(table)
+    if m.tombstones:
+        console.print(f"{len(m.tombstones)} deleted artifact(s) kept as tombstones")
+
+
+# ----------------------------------------------------------------------------- config
+
+
+@config_app.command("dump")
+def config_dump(
+    sensors: Annotated[
+        SensorSetup | None, typer.Option(help="Override the sensor configuration.")
+    ] = None,
+    config: Annotated[
+        Path | None, typer.Option("--config", "-c", help="Start from this file.")
+    ] = None,
+) -> None:
+    """Print the effective configuration as YAML (the paper's defaults without --config)."""
+    sys.stdout.write(dump_config(_load(config, sensors)))
+
+
+@config_app.command("check")
+def config_check(path: Annotated[Path, typer.Argument(help="A YAML config file.")]) -> None:
+    """Validate a config file; exit 0 when it is valid."""
+    load_config(path)
+    console.print(f"[green]{path}: valid")
+
+
+# ----------------------------------------------------------------------------- entry
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console-script entry point: run the app, turning known errors into one line."""
+    try:
+        app(args=argv, standalone_mode=False)
+    except ArtmapError as exc:
+        err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
+        return exc.exit_code
+    except typer.Exit as exc:
+        return int(exc.exit_code or 0)
+    except typer.Abort:
+        err_console.print("aborted")
+        return 130
+    except Exception as exc:
+        import click
+
+        if isinstance(exc, click.ClickException):
+            exc.show()
+            return exc.exit_code
+        raise
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

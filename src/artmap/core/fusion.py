@@ -1,0 +1,86 @@
+"""Distance-based camera-lidar fusion, Eq. (4)-(5), applied to the centroid and the radius.
+
+With ``d = dist_C`` (distance of the camera centroid from the camera; the lidar
+centroid's distance when there is no camera estimate):
+
+====================  ===============================  ==============================
+branch                both estimates                   only one estimate
+====================  ===============================  ==============================
+d < min_C             X_L (camera cannot see there)    X_L; camera-only -> dropped
+min_C <= d <= acc_C   X_C                              the one there is
+acc_C < d <= max_C    xi X_C + (1 - xi) X_L            the one there is
+d > max_C             X_L                              X_L; camera-only -> dropped
+====================  ===============================  ==============================
+
+The paper's first branch writes ``X = 0``: the camera gives nothing below
+min_C. We read "0" as "no camera contribution" and fall back to the lidar,
+which is valid there. Likewise beyond max_C the camera is out of its range, so
+a camera estimate alone is dropped. The radius rho is fused with the same
+branch and the same xi. The single-sensor setups use their own sensor at every
+distance it returns (as the paper's camera-only and lidar-only experiments).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from artmap.core.estimation import CentroidEstimate
+from artmap.core.params import FusionParams
+from artmap.core.types import FloatArray, Sensor, SensorSetup
+
+
+@dataclass(frozen=True, slots=True)
+class FusedEstimate:
+    """Fused centroid (camera frame), radius, the distance used and the sensors used."""
+
+    centroid: FloatArray
+    radius: float
+    distance: float
+    sensors: frozenset[Sensor]
+    weight: float  # xi actually applied to the camera estimate (1 camera only, 0 lidar only)
+
+
+def fusion_weight(distance: float, params: FusionParams) -> float:
+    """xi of Eq. (5): 1 at acc_C falling linearly to 0 at max_C, clamped to [0, 1].
+
+    ``xi = -(d - acc_C) / (max_C - acc_C) + 1``.
+    """
+    xi = 1.0 - (distance - params.acc_c) / (params.max_c - params.acc_c)
+    return min(1.0, max(0.0, xi))
+
+
+_CAMERA = frozenset({Sensor.CAMERA})
+_LIDAR = frozenset({Sensor.LIDAR})
+_BOTH = frozenset({Sensor.CAMERA, Sensor.LIDAR})
+
+
+def fuse(
+    camera: CentroidEstimate | None,
+    lidar: CentroidEstimate | None,
+    setup: SensorSetup,
+    params: FusionParams,
+) -> FusedEstimate | None:
+    """Eq. (4) with the rules of the module docstring; None when nothing valid remains."""
+    if setup is SensorSetup.CAMERA:
+        return _single(camera, _CAMERA, 1.0)
+    if setup is SensorSetup.LIDAR:
+        return _single(lidar, _LIDAR, 0.0)
+    if camera is None:
+        return _single(lidar, _LIDAR, 0.0)
+    d = camera.distance
+    if d < params.min_c or d > params.max_c:
+        return _single(lidar, _LIDAR, 0.0)
+    if lidar is None or d <= params.acc_c:
+        return _single(camera, _CAMERA, 1.0)
+    xi = fusion_weight(d, params)
+    centroid = xi * camera.centroid + (1.0 - xi) * lidar.centroid
+    radius = xi * camera.radius + (1.0 - xi) * lidar.radius
+    return FusedEstimate(centroid, radius, d, _BOTH, xi)
+
+
+def _single(
+    est: CentroidEstimate | None, sensors: frozenset[Sensor], weight: float
+) -> FusedEstimate | None:
+    if est is None:
+        return None
+    return FusedEstimate(est.centroid, est.radius, est.distance, sensors, weight)

@@ -1,0 +1,453 @@
+"""Artifacts manager (Section III-B): temporary buffer, stabilizer, stable buffer, final merge.
+
+* Position filtering: each observation is associated with the nearest
+  same-class artifact closer than its association radius, else it creates a
+  new artifact in the *temporary buffer*. Each artifact keeps a moving-average
+  filter over its last N observations: mean mu (Eq. 7) and variance sigma (Eq. 8).
+* Position stabilization: the *stabilizer* (a thread by default, as in the
+  paper) moves an artifact to the *stable buffer* once sigma < rho / 2 and at
+  least N/2 of the window is filled. Later observations of a stable artifact
+  keep updating it; they never spawn a duplicate because association searches
+  both buffers.
+* Temporary artifacts unseen for ``temporary_timeout`` seconds of data time
+  expire, so memory stays bounded on long runs.
+* ``merge_overlapping``: the paper's final association, merging same-class
+  artifacts whose circles overlap on the XY plane, weighted by observation count.
+
+Association radius (a documented refinement of the paper's "less than its 3D
+radius"): ``clip(max(rho_artifact, rho_observation), min_association_radius,
+max_association_radius)``; the observation's own radius helps a young artifact
+whose first radius estimate came from a partial view. A spatial hash of cell
+size ``2 * max_association_radius`` makes association O(1) in the number of
+artifacts: the ball of any association radius around a point touches at most
+2 x 2 x 2 cells.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+from collections import OrderedDict, deque
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from artmap.core.geometry import circular_mean
+from artmap.core.params import ManagerParams
+from artmap.core.types import Artifact, Observation
+
+log = logging.getLogger(__name__)
+
+_NS = 1_000_000_000
+
+
+class ArtifactTrack:
+    """Mutable state of one artifact: its moving-average filter over the last N observations.
+
+    Positions are kept as Python floats: per-observation updates on tiny vectors
+    are several times faster than numpy here, and the window is short.
+    """
+
+    __slots__ = (
+        "cell",
+        "class_name",
+        "first_seen",
+        "id",
+        "last_seen",
+        "mean",
+        "n_obs",
+        "radius",
+        "sensor_counts",
+        "stable",
+        "variance",
+        "view_angle",
+        "window",
+    )
+
+    def __init__(self, track_id: int, obs: Observation, window: int) -> None:
+        self.id = track_id
+        self.class_name = obs.class_name
+        self.window: deque[tuple[float, float, float, float, float]] = deque(maxlen=window)
+        self.n_obs = 0
+        self.first_seen = obs.stamp
+        self.last_seen = obs.stamp
+        self.stable = False
+        self.sensor_counts: dict[str, int] = {}
+        self.cell: tuple[str, int, int, int] | None = None
+        self.mean = (0.0, 0.0, 0.0)
+        self.radius = 0.0
+        self.variance = 0.0
+        self.view_angle = 0.0
+        self.add(obs)
+
+    def add(self, obs: Observation) -> None:
+        """Push one observation and recompute mu (Eq. 7), sigma (Eq. 8), mean radius and angle."""
+        p = obs.position
+        self.window.append(
+            (float(p[0]), float(p[1]), float(p[2]), float(obs.radius), float(obs.view_angle))
+        )
+        self.n_obs += 1
+        self.last_seen = max(self.last_seen, obs.stamp)
+        self.first_seen = min(self.first_seen, obs.stamp)
+        for s in obs.sensors:
+            self.sensor_counts[s.value] = self.sensor_counts.get(s.value, 0) + 1
+        n = len(self.window)
+        sx = sy = sz = sr = 0.0
+        sc = ss = 0.0
+        for x, y, z, r, a in self.window:
+            sx += x
+            sy += y
+            sz += z
+            sr += r
+            sc += math.cos(a)
+            ss += math.sin(a)
+        mx, my, mz = sx / n, sy / n, sz / n
+        var = 0.0
+        for x, y, z, _, _ in self.window:
+            var += (x - mx) ** 2 + (y - my) ** 2 + (z - mz) ** 2
+        self.mean = (mx, my, mz)
+        self.radius = sr / n
+        self.variance = var / n
+        self.view_angle = math.atan2(ss, sc)
+
+    @property
+    def filled(self) -> int:
+        """Observations currently in the window Omega_N."""
+        return len(self.window)
+
+    def is_stable(self, params: ManagerParams) -> bool:
+        """The paper's criterion: sigma < rho / 2 and at least N/2 of the window filled."""
+        if self.filled < params.min_fill:
+            return False
+        spread = self.variance if params.stability == "paper" else math.sqrt(self.variance)
+        return spread < 0.5 * self.radius
+
+    def snapshot(self) -> Artifact:
+        """An immutable copy of the current state."""
+        return Artifact(
+            id=self.id,
+            class_name=self.class_name,
+            position=np.array(self.mean),
+            radius=self.radius,
+            view_angle=self.view_angle,
+            variance=self.variance,
+            observations=self.n_obs,
+            first_seen=self.first_seen,
+            last_seen=self.last_seen,
+            stable=self.stable,
+            sensor_counts=dict(self.sensor_counts),
+        )
+
+
+class SpatialHash:
+    """Per-class uniform grid over artifact positions; cell size >= 2 x the largest query radius."""
+
+    def __init__(self, cell_size: float) -> None:
+        self.cell_size = cell_size
+        self._inv = 1.0 / cell_size
+        self._cells: dict[tuple[str, int, int, int], list[ArtifactTrack]] = {}
+
+    def _key(self, class_name: str, p: tuple[float, float, float]) -> tuple[str, int, int, int]:
+        inv = self._inv
+        return (class_name, math.floor(p[0] * inv), math.floor(p[1] * inv), math.floor(p[2] * inv))
+
+    def insert(self, track: ArtifactTrack) -> None:
+        key = self._key(track.class_name, track.mean)
+        self._cells.setdefault(key, []).append(track)
+        track.cell = key
+
+    def remove(self, track: ArtifactTrack) -> None:
+        if track.cell is None:
+            return
+        bucket = self._cells.get(track.cell)
+        if bucket is not None:
+            bucket.remove(track)
+            if not bucket:
+                del self._cells[track.cell]
+        track.cell = None
+
+    def moved(self, track: ArtifactTrack) -> None:
+        """Re-file a track whose mean changed (only when it crossed a cell border)."""
+        key = self._key(track.class_name, track.mean)
+        if key != track.cell:
+            self.remove(track)
+            self._cells.setdefault(key, []).append(track)
+            track.cell = key
+
+    def candidates(self, class_name: str, p: tuple[float, float, float]) -> Iterable[ArtifactTrack]:
+        """Tracks of ``class_name`` in the 2x2x2 cells around ``p`` (all within half a cell)."""
+        inv = self._inv
+        fx, fy, fz = p[0] * inv, p[1] * inv, p[2] * inv
+        ix, iy, iz = math.floor(fx), math.floor(fy), math.floor(fz)
+        jx = ix + 1 if fx - ix >= 0.5 else ix - 1
+        jy = iy + 1 if fy - iy >= 0.5 else iy - 1
+        jz = iz + 1 if fz - iz >= 0.5 else iz - 1
+        cells = self._cells
+        for cx in (ix, jx):
+            for cy in (iy, jy):
+                for cz in (iz, jz):
+                    bucket = cells.get((class_name, cx, cy, cz))
+                    if bucket:
+                        yield from bucket
+
+    def __len__(self) -> int:
+        return sum(len(b) for b in self._cells.values())
+
+
+@dataclass
+class ManagerStats:
+    """Counters of what the manager did."""
+
+    observations: int = 0
+    created: int = 0
+    associated: int = 0
+    stabilized: int = 0
+    expired: int = 0
+    merged: int = 0
+
+
+class ArtifactsManager:
+    """Temporary and stable buffers behind one lock; the stabilizer can run in a thread.
+
+    Thread safety: every public method takes ``self._lock``; the stabilizer
+    thread only holds it for one short pass over the artifacts updated since
+    its last pass (not the whole buffer), so ``update`` never waits long.
+    """
+
+    def __init__(self, params: ManagerParams) -> None:
+        self.params = params
+        self._lock = threading.RLock()
+        self._index = SpatialHash(2.0 * params.max_association_radius)
+        self._temporary: OrderedDict[int, ArtifactTrack] = OrderedDict()  # oldest update first
+        self._stable: dict[int, ArtifactTrack] = {}
+        self._dirty: set[int] = set()
+        self._next_id = 1
+        self._now = -(2**62)  # latest data time seen [ns]
+        self.stats = ManagerStats()
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+
+    # ------------------------------------------------------------------ association
+    def _association_radius(self, track: ArtifactTrack, obs: Observation) -> float:
+        r = max(track.radius, obs.radius) if self.params.use_observation_radius else track.radius
+        return min(max(r, self.params.min_association_radius), self.params.max_association_radius)
+
+    def _associate(self, obs: Observation) -> ArtifactTrack | None:
+        p = obs.position
+        px, py, pz = float(p[0]), float(p[1]), float(p[2])
+        best: ArtifactTrack | None = None
+        best_d2 = math.inf
+        for track in self._index.candidates(obs.class_name, (px, py, pz)):
+            mx, my, mz = track.mean
+            d2 = (mx - px) ** 2 + (my - py) ** 2 + (mz - pz) ** 2
+            r = self._association_radius(track, obs)
+            if d2 < r * r and d2 < best_d2:
+                best, best_d2 = track, d2
+        return best
+
+    def update(self, observations: Iterable[Observation]) -> list[int]:
+        """Position filtering: associate or create, then update each artifact's filter.
+
+        Returns:
+            The artifact id each observation went to, in order.
+        """
+        ids: list[int] = []
+        with self._lock:
+            for obs in observations:
+                self.stats.observations += 1
+                self._now = max(self._now, obs.stamp)
+                track = self._associate(obs)
+                if track is None:
+                    track = ArtifactTrack(self._next_id, obs, self.params.window)
+                    self._next_id += 1
+                    self._index.insert(track)
+                    self._temporary[track.id] = track
+                    self.stats.created += 1
+                else:
+                    track.add(obs)
+                    self._index.moved(track)
+                    self.stats.associated += 1
+                    if not track.stable:
+                        self._temporary.move_to_end(track.id)
+                if not track.stable:
+                    self._dirty.add(track.id)
+                ids.append(track.id)
+        return ids
+
+    # ------------------------------------------------------------------ stabilizer
+    def stabilize(self) -> int:
+        """One stabilizer pass: promote stable artifacts, expire stale temporary ones.
+
+        Only artifacts updated since the previous pass are checked, so a pass
+        costs O(updates), not O(buffer size). Returns how many were promoted.
+        """
+        promoted = 0
+        with self._lock:
+            dirty, self._dirty = self._dirty, set()
+            for track_id in dirty:
+                track = self._temporary.get(track_id)
+                if track is not None and track.is_stable(self.params):
+                    track.stable = True
+                    del self._temporary[track_id]
+                    self._stable[track_id] = track
+                    promoted += 1
+            self.stats.stabilized += promoted
+            self._expire()
+        return promoted
+
+    def _expire(self) -> None:
+        horizon = self._now - int(self.params.temporary_timeout * _NS)
+        while self._temporary:
+            track_id, track = next(iter(self._temporary.items()))
+            if track.last_seen >= horizon:
+                break
+            del self._temporary[track_id]
+            self._index.remove(track)
+            self._dirty.discard(track_id)
+            self.stats.expired += 1
+
+    def start(self) -> None:
+        """Start the asynchronous stabilizer thread (idempotent)."""
+        with self._lock:
+            if self._thread is not None and self._thread.is_alive():
+                return
+            self._stop.clear()
+            self._thread = threading.Thread(target=self._run, name="artmap-stabilizer", daemon=True)
+            self._thread.start()
+
+    def stop(self) -> None:
+        """Stop the stabilizer thread and run a last pass so nothing pending is lost."""
+        thread = self._thread
+        if thread is not None:
+            self._stop.set()
+            thread.join()
+            self._thread = None
+        self.stabilize()
+
+    @property
+    def running(self) -> bool:
+        """Whether the stabilizer thread is alive."""
+        return self._thread is not None and self._thread.is_alive()
+
+    def _run(self) -> None:
+        period = self.params.stabilizer_period
+        while not self._stop.wait(period):
+            try:
+                self.stabilize()
+            except Exception:  # pragma: no cover - a bug must not kill mapping silently
+                log.exception("stabilizer pass failed")
+
+    # ------------------------------------------------------------------ views
+    def temporary_artifacts(self) -> list[Artifact]:
+        """Snapshot of the temporary buffer."""
+        with self._lock:
+            return [t.snapshot() for t in self._temporary.values()]
+
+    def stable_artifacts(self) -> list[Artifact]:
+        """Snapshot of the stable buffer."""
+        with self._lock:
+            return [t.snapshot() for t in self._stable.values()]
+
+    def __len__(self) -> int:
+        with self._lock:
+            return len(self._temporary) + len(self._stable)
+
+    # ------------------------------------------------------------------ final association
+    def merge_overlapping(self, distance_factor: float = 1.0) -> int:
+        """The paper's final data association on the stable buffer; returns merges done."""
+        with self._lock:
+            merged_tracks, n_merged = merge_overlapping(
+                list(self._stable.values()), distance_factor
+            )
+            for track in self._stable.values():
+                self._index.remove(track)
+            self._stable = {t.id: t for t in merged_tracks}
+            for track in merged_tracks:
+                self._index.insert(track)
+            self.stats.merged += n_merged
+            return n_merged
+
+
+def merge_overlapping(
+    tracks: list[ArtifactTrack], distance_factor: float = 1.0
+) -> tuple[list[ArtifactTrack], int]:
+    """Merge same-class artifacts overlapping on the XY plane (Section III-B, final step).
+
+    Two artifacts overlap when their XY distance is below ``distance_factor *
+    (rho_a + rho_b)``. Greedy rounds: the closest overlapping pairs merge first
+    (each artifact at most once per round), positions, radii and angles
+    weighted by observation count; rounds repeat until nothing overlaps. This
+    avoids chaining a row of touching objects into one through transitivity.
+
+    Returns:
+        (the surviving tracks, the number of merges).
+    """
+    from scipy.spatial import cKDTree  # scipy is a core dependency; imported where used
+
+    by_class: dict[str, list[ArtifactTrack]] = {}
+    for t in tracks:
+        by_class.setdefault(t.class_name, []).append(t)
+    out: list[ArtifactTrack] = []
+    merges = 0
+    for group in by_class.values():
+        while len(group) > 1:
+            xy = np.array([t.mean[:2] for t in group])
+            radii = np.array([t.radius for t in group])
+            tree = cKDTree(xy)
+            pairs = tree.query_pairs(
+                r=2.0 * distance_factor * float(radii.max()), output_type="ndarray"
+            )
+            if len(pairs) == 0:
+                break
+            d = np.linalg.norm(xy[pairs[:, 0]] - xy[pairs[:, 1]], axis=1)
+            overlap = d < distance_factor * (radii[pairs[:, 0]] + radii[pairs[:, 1]])
+            pairs, d = pairs[overlap], d[overlap]
+            if len(pairs) == 0:
+                break
+            used: set[int] = set()
+            absorbed: set[int] = set()
+            for i, j in pairs[np.argsort(d, kind="stable")].tolist():
+                if i in used or j in used:
+                    continue
+                used.update((i, j))
+                keep, gone = (i, j) if group[i].n_obs >= group[j].n_obs else (j, i)
+                _absorb(group[keep], group[gone])
+                absorbed.add(gone)
+                merges += 1
+            group = [t for k, t in enumerate(group) if k not in absorbed]
+        out.extend(group)
+    return out, merges
+
+
+def _absorb(keep: ArtifactTrack, gone: ArtifactTrack) -> None:
+    """Fold ``gone`` into ``keep``, weighted by their observation counts."""
+    wa, wb = keep.n_obs, gone.n_obs
+    w = wa + wb
+    keep.mean = tuple((wa * a + wb * b) / w for a, b in zip(keep.mean, gone.mean, strict=True))  # type: ignore[assignment]
+    keep.radius = (wa * keep.radius + wb * gone.radius) / w
+    keep.variance = (wa * keep.variance + wb * gone.variance) / w
+    keep.view_angle = circular_mean_weighted((keep.view_angle, gone.view_angle), (wa, wb))
+    keep.n_obs = w
+    keep.first_seen = min(keep.first_seen, gone.first_seen)
+    keep.last_seen = max(keep.last_seen, gone.last_seen)
+    for k, v in gone.sensor_counts.items():
+        keep.sensor_counts[k] = keep.sensor_counts.get(k, 0) + v
+
+
+def circular_mean_weighted(angles: tuple[float, ...], weights: tuple[float, ...]) -> float:
+    """Weighted mean direction [rad]."""
+    s = sum(w * math.sin(a) for a, w in zip(angles, weights, strict=True))
+    c = sum(w * math.cos(a) for a, w in zip(angles, weights, strict=True))
+    return math.atan2(s, c)
+
+
+__all__ = [
+    "ArtifactTrack",
+    "ArtifactsManager",
+    "ManagerStats",
+    "SpatialHash",
+    "circular_mean",
+    "merge_overlapping",
+]

@@ -1,0 +1,270 @@
+"""Plain-value parameters of the core components, with the paper's defaults.
+
+These are frozen stdlib dataclasses that validate themselves in
+``__post_init__`` (raising :class:`artmap.errors.ConfigError`), so the core
+receives plain, checked values and never reads a config file. The YAML-facing
+configuration (``artmap.config``) wraps them in pydantic models, which gives
+typed loading, field-located error messages and dumping without restating
+any field here.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+from artmap.core.types import SensorSetup
+from artmap.errors import ConfigError
+
+# pydantic reads this attribute on stdlib dataclasses: unknown keys are errors.
+_STRICT = {"extra": "forbid"}
+
+
+def _positive(owner: str, **values: float) -> None:
+    for name, value in values.items():
+        if not (math.isfinite(value) and value > 0):
+            raise ConfigError(f"{owner}.{name}: must be > 0, got {value}")
+
+
+def _non_negative(owner: str, **values: float) -> None:
+    for name, value in values.items():
+        if not (math.isfinite(value) and value >= 0):
+            raise ConfigError(f"{owner}.{name}: must be >= 0, got {value}")
+
+
+def _fraction(owner: str, **values: float) -> None:
+    for name, value in values.items():
+        if not (0.0 <= value <= 1.0):
+            raise ConfigError(f"{owner}.{name}: must be in [0, 1], got {value}")
+
+
+@dataclass(frozen=True)
+class DepthClusterParams:
+    """Keep the nearest dominant depth cluster of a mask (removes background bleed).
+
+    Depths along the optical axis are histogrammed in bins of
+    ``bin_width + bin_growth * z`` metres (wider far away, where depth noise
+    grows); a cluster is a run of bins holding at least ``valley_fraction`` of
+    the peak bin, allowing ``max_gap_bins`` thinner bins inside it. The nearest
+    cluster holding at least ``dominance`` times the largest cluster's points is
+    kept. ``enabled: false`` keeps every point (the paper's pipeline).
+    """
+
+    __pydantic_config__ = _STRICT
+
+    enabled: bool = True
+    bin_width: float = 0.05
+    bin_growth: float = 0.02
+    valley_fraction: float = 0.05
+    max_gap_bins: int = 1
+    dominance: float = 0.3
+
+    def __post_init__(self) -> None:
+        _positive("depth_cluster", bin_width=self.bin_width)
+        _non_negative("depth_cluster", bin_growth=self.bin_growth, max_gap_bins=self.max_gap_bins)
+        _fraction("depth_cluster", valley_fraction=self.valley_fraction, dominance=self.dominance)
+
+
+@dataclass(frozen=True)
+class CameraCentroidParams:
+    """Camera centroid X_C (Section III-A, Eq. 1): depth range, voxel grid, radius outlier filter.
+
+    Attributes:
+        max_range: depth beyond this is invalid [m] (``min_C`` of the fusion is the near limit).
+        voxel_size: voxel-grid leaf size [m].
+        outlier_radius: radius of the radius outlier filter [m].
+        outlier_min_neighbors: a point needs at least this many other points within the radius.
+        min_points: fewer surviving points give no camera centroid.
+        radius_scale: rho = radius_scale * mean of the two largest extents; the
+            paper's "mean of the two bigger dimensions" is a diameter-like size,
+            0.5 turns it into a radius (1.0 reproduces the paper literally).
+    """
+
+    __pydantic_config__ = _STRICT
+
+    max_range: float = 20.0
+    voxel_size: float = 0.02
+    outlier_radius: float = 0.08
+    outlier_min_neighbors: int = 3
+    min_points: int = 5
+    radius_scale: float = 0.5
+    depth_cluster: DepthClusterParams = field(default_factory=DepthClusterParams)
+
+    def __post_init__(self) -> None:
+        _positive(
+            "camera",
+            max_range=self.max_range,
+            voxel_size=self.voxel_size,
+            outlier_radius=self.outlier_radius,
+            radius_scale=self.radius_scale,
+        )
+        _non_negative("camera", outlier_min_neighbors=self.outlier_min_neighbors)
+        if self.min_points < 1:
+            raise ConfigError(f"camera.min_points: must be >= 1, got {self.min_points}")
+        if self.outlier_radius < self.voxel_size:
+            raise ConfigError(
+                f"camera.outlier_radius ({self.outlier_radius}) must be >= camera.voxel_size "
+                f"({self.voxel_size}): with a smaller radius no voxel has a neighbour"
+            )
+
+
+@dataclass(frozen=True)
+class LidarCentroidParams:
+    """Lidar centroid X_L (Section III-A, Eq. 2) and its count-scaled radius outlier filter.
+
+    The paper makes both radius-filter parameters depend on the number ``n`` of
+    lidar points inside the mask: sparse clouds (far or small objects) need a
+    larger search radius and fewer neighbours. We use
+    ``radius = clip(outlier_radius_scale / sqrt(n), outlier_radius_min, outlier_radius_max)`` and
+    ``min_neighbors = clip(round(outlier_neighbor_fraction * n), 1, outlier_neighbors_max)``;
+    below ``outlier_min_points`` points the filter is skipped (it would delete everything).
+
+    Attributes:
+        min_range, max_range: lidar range limits [m] (RS-Helios16: 0.2-150 m).
+        min_z: points need camera-frame z above this to be "in front" [m].
+        min_points: fewer surviving points give no lidar centroid.
+    """
+
+    __pydantic_config__ = _STRICT
+
+    min_range: float = 0.2
+    max_range: float = 150.0
+    min_z: float = 0.05
+    min_points: int = 3
+    outlier_min_points: int = 6
+    outlier_radius_scale: float = 2.0
+    outlier_radius_min: float = 0.15
+    outlier_radius_max: float = 0.6
+    outlier_neighbor_fraction: float = 0.05
+    outlier_neighbors_max: int = 5
+    radius_scale: float = 0.5
+    depth_cluster: DepthClusterParams = field(
+        default_factory=lambda: DepthClusterParams(
+            bin_width=0.1, bin_growth=0.01, valley_fraction=0.0, max_gap_bins=2
+        )
+    )
+
+    def __post_init__(self) -> None:
+        _positive(
+            "lidar",
+            max_range=self.max_range,
+            min_z=self.min_z,
+            outlier_radius_scale=self.outlier_radius_scale,
+            outlier_radius_min=self.outlier_radius_min,
+            outlier_radius_max=self.outlier_radius_max,
+            radius_scale=self.radius_scale,
+        )
+        _non_negative("lidar", min_range=self.min_range)
+        _fraction("lidar", outlier_neighbor_fraction=self.outlier_neighbor_fraction)
+        if self.min_range >= self.max_range:
+            raise ConfigError(
+                f"lidar.min_range ({self.min_range}) must be < lidar.max_range ({self.max_range})"
+            )
+        if self.outlier_radius_min > self.outlier_radius_max:
+            raise ConfigError("lidar.outlier_radius_min must be <= lidar.outlier_radius_max")
+        if self.min_points < 1:
+            raise ConfigError(f"lidar.min_points: must be >= 1, got {self.min_points}")
+
+
+@dataclass(frozen=True)
+class FusionParams:
+    """Distance-based fusion of Eq. (4)-(5); defaults are the paper's experiments (0.3 / 4 / 6 m)."""
+
+    __pydantic_config__ = _STRICT
+
+    min_c: float = 0.3
+    acc_c: float = 4.0
+    max_c: float = 6.0
+
+    def __post_init__(self) -> None:
+        _non_negative("fusion", min_c=self.min_c)
+        if not (self.min_c <= self.acc_c < self.max_c):
+            raise ConfigError(
+                f"fusion: need min_c <= acc_c < max_c, got min_c={self.min_c}, "
+                f"acc_c={self.acc_c}, max_c={self.max_c}"
+            )
+
+
+@dataclass(frozen=True)
+class ManagerParams:
+    """Artifacts manager (Section III-B).
+
+    Attributes:
+        window: N, the moving-average horizon of Eq. (7)-(8).
+        min_association_radius: floor on the association distance [m]; a first
+            observation with a tiny radius estimate would otherwise never associate.
+        max_association_radius: cap on the association distance [m] (also the
+            spatial-index cell size / 2), so one bad huge radius cannot swallow a room.
+        use_observation_radius: associate when the distance is below
+            max(artifact radius, observation radius) instead of the artifact's alone.
+        stability: ``"paper"`` compares sigma of Eq. (8) (m^2) with rho/2 as the
+            paper does; ``"rms"`` compares sqrt(sigma) (m), stricter for small objects.
+        temporary_timeout: temporary artifacts unseen this long expire [s, data time].
+        stabilizer_period: how often the stabilizer thread runs [s, wall time].
+        stabilizer: ``"thread"`` (asynchronous, as in the paper) or ``"inline"``
+            (run after every ``process`` call: deterministic, for offline runs and tests).
+        merge_on_finalize: run the final XY-overlap merge of stable artifacts.
+        merge_distance_factor: same-class artifacts merge when their XY distance
+            is below this times the sum of their radii (1.0: the circles overlap).
+    """
+
+    __pydantic_config__ = _STRICT
+
+    window: int = 10
+    min_association_radius: float = 0.25
+    max_association_radius: float = 1.5
+    use_observation_radius: bool = True
+    stability: Literal["paper", "rms"] = "paper"
+    temporary_timeout: float = 30.0
+    stabilizer_period: float = 0.05
+    stabilizer: Literal["thread", "inline"] = "thread"
+    merge_on_finalize: bool = True
+    merge_distance_factor: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.window < 2:
+            raise ConfigError(f"manager.window: N must be >= 2, got {self.window}")
+        _positive(
+            "manager",
+            min_association_radius=self.min_association_radius,
+            max_association_radius=self.max_association_radius,
+            temporary_timeout=self.temporary_timeout,
+            stabilizer_period=self.stabilizer_period,
+            merge_distance_factor=self.merge_distance_factor,
+        )
+        if self.min_association_radius > self.max_association_radius:
+            raise ConfigError(
+                "manager.min_association_radius must be <= manager.max_association_radius"
+            )
+
+    @property
+    def min_fill(self) -> int:
+        """At least half the window must be filled before an artifact can be stable."""
+        return math.ceil(self.window / 2)
+
+
+@dataclass(frozen=True)
+class MapperParams:
+    """Everything the :class:`artmap.core.mapper.Mapper` needs.
+
+    Attributes:
+        sensors: the paper's sensor configuration: camera only, lidar only, or fusion.
+        classes: classes to map (None: all); changeable at run time on the Mapper.
+        min_score: detections below this confidence are ignored.
+    """
+
+    __pydantic_config__ = _STRICT
+
+    sensors: SensorSetup = SensorSetup.FUSION
+    classes: tuple[str, ...] | None = None
+    min_score: float = 0.0
+    camera: CameraCentroidParams = field(default_factory=CameraCentroidParams)
+    lidar: LidarCentroidParams = field(default_factory=LidarCentroidParams)
+    fusion: FusionParams = field(default_factory=FusionParams)
+    manager: ManagerParams = field(default_factory=ManagerParams)
+
+    def __post_init__(self) -> None:
+        _fraction("mapper", min_score=self.min_score)
+        if self.fusion.min_c >= self.camera.max_range:
+            raise ConfigError("fusion.min_c must be below camera.max_range")

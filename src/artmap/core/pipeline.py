@@ -1,0 +1,227 @@
+"""The artifacts-mapping pipeline of the paper's Fig. 2, ROS- and I/O-agnostic.
+
+``ArtifactsMapper.process(frame, detections)``: class filter -> one lidar
+projection per frame -> per detection camera centroid X_C and lidar centroid
+X_L -> fusion (Eq. 4-5) -> observation in the map frame with its view angle
+(Eq. 6) -> artifacts manager (temporary buffer, stabilizer, stable buffer).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from artmap.core.artifact_map import ArtifactMap
+from artmap.core.class_filter import ClassFilter
+from artmap.core.estimation import (
+    CentroidEstimate,
+    LidarProjection,
+    camera_centroid,
+    lidar_centroid,
+)
+from artmap.core.fusion import FusedEstimate, fuse
+from artmap.core.geometry import base_from_camera, transform_point, view_angle
+from artmap.core.manager import ArtifactsManager
+from artmap.core.params import MapperParams
+from artmap.core.types import Artifact, Detection, Frame, Observation, SensorSetup
+from artmap.errors import InputError
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class MapperStats:
+    """What happened to the frames and detections a mapper was given (all counts)."""
+
+    frames: int = 0
+    frames_skipped: int = 0
+    detections: int = 0
+    filtered_class: int = 0
+    filtered_score: int = 0
+    invalid_detections: int = 0
+    no_estimate: int = 0
+    observations: int = 0
+    skip_reasons: dict[str, int] = field(default_factory=dict)
+
+    def skip(self, reason: str) -> None:
+        """Count one skipped frame under ``reason``."""
+        self.frames_skipped += 1
+        self.skip_reasons[reason] = self.skip_reasons.get(reason, 0) + 1
+
+
+class ArtifactsMapper:
+    """Turns frames + detections into observations and maintains the artifact buffers.
+
+    Args:
+        params: all parameters (defaults from the paper).
+
+    The stabilizer thread starts on construction when ``params.manager.stabilizer
+    == "thread"``; call :meth:`finalize` (or :meth:`close`) to stop it.
+    """
+
+    def __init__(self, params: MapperParams | None = None) -> None:
+        self.params = params or MapperParams()
+        self.class_filter = ClassFilter(self.params.classes)
+        self.manager = ArtifactsManager(self.params.manager)
+        self.stats = MapperStats()
+        self._finalized: list[Artifact] | None = None
+        self._uses_camera = self.params.sensors in (SensorSetup.CAMERA, SensorSetup.FUSION)
+        self._uses_lidar = self.params.sensors in (SensorSetup.LIDAR, SensorSetup.FUSION)
+        if self.params.manager.stabilizer == "thread":
+            self.manager.start()
+
+    # ------------------------------------------------------------------ Fig. 2
+    def process(
+        self,
+        frame: Frame,
+        detections: Sequence[Detection],
+        *,
+        on_error: Literal["raise", "skip"] = "raise",
+    ) -> list[Observation]:
+        """Map one frame: returns the observations (map frame) it produced.
+
+        Args:
+            frame: the synchronised depth / lidar / pose snapshot.
+            detections: instance-segmentation results on ``frame``'s image.
+            on_error: ``"raise"`` raises :class:`InputError` for a detection whose
+                mask does not match the image; ``"skip"`` logs, counts and skips it.
+        """
+        self.stats.frames += 1
+        detections = self._checked(frame, detections, on_error)
+        detections = self._wanted(detections)
+        depth = frame.depth_metres() if self._uses_camera else None
+        projection = self._lidar_projection(frame)
+        T_map_base = (
+            frame.T_map_base
+            if frame.T_map_base is not None
+            else base_from_camera(frame.T_map_camera)
+        )
+        observations = []
+        for det in detections:
+            x_c = self._camera_centroid(frame, depth, det)
+            x_l = (
+                lidar_centroid(projection, det.mask, self.params.lidar) if len(projection) else None
+            )
+            fused = fuse(x_c, x_l, self.params.sensors, self.params.fusion)
+            if fused is None:
+                self.stats.no_estimate += 1
+                continue
+            observations.append(self._observation(frame, det, fused, x_c, x_l, T_map_base))
+        self.stats.observations += len(observations)
+        self.manager.update(observations)
+        if self.params.manager.stabilizer == "inline":
+            self.manager.stabilize()
+        return observations
+
+    # ------------------------------------------------------------------ steps
+    def _checked(
+        self, frame: Frame, detections: Sequence[Detection], on_error: str
+    ) -> list[Detection]:
+        shape = frame.intrinsics.shape
+        good = []
+        for i, det in enumerate(detections):
+            if det.mask.shape != shape:
+                msg = f"detection {i} ({det.class_name}): mask shape {det.mask.shape} != image shape {shape}"
+                if on_error == "raise":
+                    raise InputError(msg)
+                log.warning("skipping %s", msg)
+                self.stats.invalid_detections += 1
+                continue
+            good.append(det)
+        self.stats.detections += len(good)
+        return good
+
+    def _wanted(self, detections: list[Detection]) -> list[Detection]:
+        """The runtime class filter and the score threshold."""
+        scored = [d for d in detections if d.score >= self.params.min_score]
+        self.stats.filtered_score += len(detections) - len(scored)
+        wanted = self.class_filter.apply(scored)
+        self.stats.filtered_class += len(scored) - len(wanted)
+        return wanted
+
+    def _lidar_projection(self, frame: Frame) -> LidarProjection:
+        if not self._uses_lidar or frame.lidar_points is None or frame.T_camera_lidar is None:
+            return LidarProjection.empty()
+        return LidarProjection.from_scan(
+            frame.lidar_points, frame.T_camera_lidar, frame.intrinsics, self.params.lidar
+        )
+
+    def _camera_centroid(
+        self, frame: Frame, depth: np.ndarray | None, det: Detection
+    ) -> CentroidEstimate | None:
+        if depth is None:
+            return None
+        return camera_centroid(
+            det.mask, depth, frame.intrinsics, self.params.fusion.min_c, self.params.camera
+        )
+
+    def _observation(
+        self,
+        frame: Frame,
+        det: Detection,
+        fused: FusedEstimate,
+        x_c: CentroidEstimate | None,
+        x_l: CentroidEstimate | None,
+        T_map_base: np.ndarray,
+    ) -> Observation:
+        T = frame.T_map_camera
+        position = transform_point(T, fused.centroid)
+        return Observation(
+            class_name=det.class_name,
+            position=position,
+            radius=fused.radius,
+            view_angle=view_angle(T_map_base, position),
+            sensors=fused.sensors,
+            distance=fused.distance,
+            stamp=frame.stamp,
+            score=det.score,
+            camera_centroid=None if x_c is None else transform_point(T, x_c.centroid),
+            lidar_centroid=None if x_l is None else transform_point(T, x_l.centroid),
+        )
+
+    # ------------------------------------------------------------------ class filter
+    def set_classes(self, classes: Iterable[str] | None) -> None:
+        """Change the mapped classes at run time (None: all)."""
+        self.class_filter.set(classes)
+
+    # ------------------------------------------------------------------ buffers
+    def temporary_artifacts(self) -> list[Artifact]:
+        """Snapshot of the temporary buffer."""
+        return self.manager.temporary_artifacts()
+
+    def stable_artifacts(self) -> list[Artifact]:
+        """Snapshot of the stable buffer (after :meth:`finalize`: the merged map)."""
+        return self.manager.stable_artifacts()
+
+    def finalize(self) -> list[Artifact]:
+        """Stop the stabilizer, run its last pass and the final XY merge; returns the stable map.
+
+        Idempotent: a second call returns the same artifacts.
+        """
+        if self._finalized is None:
+            self.manager.stop()
+            if self.params.manager.merge_on_finalize:
+                self.manager.merge_overlapping(self.params.manager.merge_distance_factor)
+            self._finalized = sorted(self.manager.stable_artifacts(), key=lambda a: a.id)
+        return list(self._finalized)
+
+    def close(self) -> None:
+        """Stop the stabilizer thread without the final merge."""
+        self.manager.stop()
+
+    def to_map(
+        self, *, frame_id: str = "map", config: dict | None = None, generator: str = "artmap"
+    ) -> ArtifactMap:
+        """The current stable buffer (merged if finalized) as an :class:`ArtifactMap`."""
+        artifacts = self._finalized if self._finalized is not None else self.stable_artifacts()
+        return ArtifactMap.create(artifacts, frame_id=frame_id, config=config, generator=generator)
+
+    def __enter__(self) -> ArtifactsMapper:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

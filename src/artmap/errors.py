@@ -1,0 +1,62 @@
+"""The artmap exception hierarchy: one base class, one subclass per area.
+
+Library code raises these (never ``SystemExit``); the CLI turns them into one
+clear line and an exit code. ``InputError`` and ``ConfigError`` also derive
+from ``ValueError`` so callers that expect a ``ValueError`` for bad values keep
+working.
+"""
+
+from __future__ import annotations
+
+
+class ArtmapError(Exception):
+    """Base class of every error artmap raises on purpose."""
+
+    exit_code = 1
+
+
+class InputError(ArtmapError, ValueError):
+    """Bad input data: wrong shapes, non-finite poses, invalid intrinsics, ..."""
+
+    exit_code = 2
+
+
+class ConfigError(ArtmapError, ValueError):
+    """An invalid configuration value or file."""
+
+    exit_code = 3
+
+
+class MapFormatError(ArtmapError, ValueError):
+    """An artifacts map file that cannot be read (bad YAML, wrong field, unknown version)."""
+
+    exit_code = 4
+
+
+class EstimationError(ArtmapError):
+    """A failure inside 3D estimation that is not the caller's input (should not happen)."""
+
+    exit_code = 5
+
+
+class DependencyError(ArtmapError, ImportError):
+    """An optional dependency (an ``artmap[extra]``) is not installed."""
+
+    exit_code = 6
+
+
+def require(module: str, extra: str) -> object:
+    """Import an optional dependency lazily, with an install hint when it is missing.
+
+    Args:
+        module: the importable module name, e.g. ``"onnxruntime"``.
+        extra: the artmap extra that provides it, e.g. ``"onnx"``.
+    """
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise DependencyError(
+            f"{module!r} is not installed; install it with: pip install 'artmap[{extra}]'"
+        ) from exc

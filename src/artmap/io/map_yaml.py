@@ -1,0 +1,242 @@
+"""The artifacts map as YAML: a documented, versioned schema (``docs/map_format.md``).
+
+Saves are atomic (temp file + fsync + rename); loading uses safe YAML and
+validates every field, rejecting a bad file with a message naming the field
+(``artifacts[3].radius: ...``). Floats are written with Python's shortest
+round-trip repr, so ``load_map(save_map(m)) == m`` exactly.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from artmap.core.artifact_map import SCHEMA_VERSION, ArtifactMap, Tombstone
+from artmap.core.types import Artifact, Sensor
+from artmap.errors import MapFormatError
+from artmap.io.atomic import atomic_write_text
+
+_SENSORS = {s.value for s in Sensor}
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=False)
+
+
+def _finite(v: float) -> float:
+    if not math.isfinite(v):
+        raise ValueError("must be finite")
+    return v
+
+
+class _ArtifactEntry(_Strict):
+    id: int = Field(ge=0)
+    class_: str = Field(alias="class", min_length=1)
+    position: tuple[float, float, float]
+    radius: float = Field(ge=0)
+    view_angle: float
+    variance: float = Field(ge=0)
+    observations: int = Field(ge=1)
+    first_seen: int
+    last_seen: int
+    sensors: dict[str, int] = Field(default_factory=dict)
+
+    @field_validator("position")
+    @classmethod
+    def _finite_position(cls, v: tuple[float, float, float]) -> tuple[float, float, float]:
+        for x in v:
+            _finite(x)
+        return v
+
+    @field_validator("radius", "view_angle", "variance")
+    @classmethod
+    def _finite_scalar(cls, v: float) -> float:
+        return _finite(v)
+
+    @field_validator("sensors")
+    @classmethod
+    def _known_sensors(cls, v: dict[str, int]) -> dict[str, int]:
+        unknown = set(v) - _SENSORS
+        if unknown:
+            raise ValueError(f"unknown sensor(s) {sorted(unknown)}; expected {sorted(_SENSORS)}")
+        if any(n < 0 for n in v.values()):
+            raise ValueError("counts must be >= 0")
+        return v
+
+
+class _TombstoneEntry(_Strict):
+    id: int = Field(ge=0)
+    class_: str = Field(alias="class", min_length=1)
+    position: tuple[float, float, float]
+    radius: float = Field(ge=0)
+    deleted_at: str
+    deleted_by: str = ""
+    reason: str = ""
+
+
+class _MapFile(_Strict):
+    artmap_map: Literal[1] = Field(description="schema version")
+    frame_id: str = Field(min_length=1)
+    created: str = ""
+    generator: str = ""
+    config: dict[str, Any] | None = None
+    artifacts: list[_ArtifactEntry] = Field(default_factory=list)
+    tombstones: list[_TombstoneEntry] = Field(default_factory=list)
+
+
+# ---------------------------------------------------------------------------- to / from data
+
+
+def map_to_dict(m: ArtifactMap) -> dict[str, Any]:
+    """Plain data of a map in the file schema (Python floats / ints / str only)."""
+    return {
+        "artmap_map": SCHEMA_VERSION,
+        "frame_id": m.frame_id,
+        "created": m.created,
+        "generator": m.generator,
+        "config": m.config,
+        "artifacts": [_artifact_to_dict(a) for a in m.artifacts],
+        "tombstones": [_tombstone_to_dict(t) for t in m.tombstones],
+    }
+
+
+def _artifact_to_dict(a: Artifact) -> dict[str, Any]:
+    return {
+        "id": int(a.id),
+        "class": a.class_name,
+        "position": [float(x) for x in np.asarray(a.position).reshape(3)],
+        "radius": float(a.radius),
+        "view_angle": float(a.view_angle),
+        "variance": float(a.variance),
+        "observations": int(a.observations),
+        "first_seen": int(a.first_seen),
+        "last_seen": int(a.last_seen),
+        "sensors": {str(k): int(v) for k, v in sorted(a.sensor_counts.items())},
+    }
+
+
+def _tombstone_to_dict(t: Tombstone) -> dict[str, Any]:
+    return {
+        "id": int(t.id),
+        "class": t.class_name,
+        "position": [float(x) for x in t.position],
+        "radius": float(t.radius),
+        "deleted_at": t.deleted_at,
+        "deleted_by": t.deleted_by,
+        "reason": t.reason,
+    }
+
+
+def map_from_dict(data: Any, source: str = "<data>") -> ArtifactMap:
+    """Validate file-schema data into an :class:`ArtifactMap`; raises :class:`MapFormatError`."""
+    if not isinstance(data, dict):
+        raise MapFormatError(
+            f"{source}: the top level must be a mapping, got {type(data).__name__}"
+        )
+    version = data.get("artmap_map")
+    if version is None:
+        raise MapFormatError(
+            f"{source}: missing 'artmap_map' (the schema version); not an artmap map file?"
+        )
+    if version != SCHEMA_VERSION:
+        raise MapFormatError(
+            f"{source}: artmap_map: unsupported schema version {version!r} (this artmap reads {SCHEMA_VERSION})"
+        )
+    try:
+        f = _MapFile.model_validate(data)
+    except ValidationError as exc:
+        raise MapFormatError(f"{source}: " + _describe(exc)) from None
+    ids = [a.id for a in f.artifacts]
+    if len(ids) != len(set(ids)):
+        dup = sorted({i for i in ids if ids.count(i) > 1})
+        raise MapFormatError(f"{source}: artifacts: duplicate id(s) {dup}")
+    artifacts = tuple(
+        Artifact(
+            id=a.id,
+            class_name=a.class_,
+            position=np.array(a.position, dtype=np.float64),
+            radius=a.radius,
+            view_angle=a.view_angle,
+            variance=a.variance,
+            observations=a.observations,
+            first_seen=a.first_seen,
+            last_seen=a.last_seen,
+            stable=True,
+            sensor_counts=dict(a.sensors),
+        )
+        for a in f.artifacts
+    )
+    tombstones = tuple(
+        Tombstone(t.id, t.class_, t.position, t.radius, t.deleted_at, t.deleted_by, t.reason)
+        for t in f.tombstones
+    )
+    return ArtifactMap(
+        artifacts=artifacts,
+        frame_id=f.frame_id,
+        created=f.created,
+        generator=f.generator,
+        config=f.config,
+        tombstones=tombstones,
+        schema_version=f.artmap_map,
+    )
+
+
+def _describe(exc: ValidationError) -> str:
+    parts = []
+    for err in exc.errors()[:5]:
+        loc = ""
+        for p in err["loc"]:
+            loc += f"[{p}]" if isinstance(p, int) else (f".{p}" if loc else str(p))
+        parts.append(f"{loc or '<root>'}: {err['msg']}")
+    more = len(exc.errors()) - 5
+    return "; ".join(parts) + (f" (and {more} more)" if more > 0 else "")
+
+
+# ---------------------------------------------------------------------------- files
+
+
+class _Dumper(yaml.SafeDumper):
+    """Safe dumper that writes lists of scalars inline (``position: [1.0, 2.0, 0.5]``)."""
+
+
+def _represent_list(dumper: yaml.SafeDumper, data: list[Any]) -> yaml.Node:
+    flow = all(isinstance(x, (int, float, str)) for x in data) and len(data) <= 4
+    return dumper.represent_sequence("tag:yaml.org,2002:seq", data, flow_style=flow)
+
+
+_Dumper.add_representer(list, _represent_list)
+
+
+def dumps_map(m: ArtifactMap) -> str:
+    """The YAML text of a map."""
+    header = "# artmap artifacts map; schema: docs/map_format.md\n"
+    return header + yaml.dump(map_to_dict(m), Dumper=_Dumper, sort_keys=False, allow_unicode=True)
+
+
+def loads_map(text: str, source: str = "<string>") -> ArtifactMap:
+    """Parse YAML text (safe loader) into a map; raises :class:`MapFormatError`."""
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise MapFormatError(f"{source}: not valid YAML: {exc}") from None
+    return map_from_dict(data, source)
+
+
+def save_map(m: ArtifactMap, path: str | Path, *, backup: bool = False) -> Path:
+    """Write ``m`` to ``path`` atomically (temp file + fsync + rename)."""
+    return atomic_write_text(path, dumps_map(m), backup=backup)
+
+
+def load_map(path: str | Path) -> ArtifactMap:
+    """Read and validate a map file; raises :class:`MapFormatError` naming the bad field."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise MapFormatError(f"cannot read map {p}: {exc.strerror or exc}") from None
+    return loads_map(text, str(p))
