@@ -198,8 +198,12 @@ class ManagerParams:
             spatial-index cell size / 2), so one bad huge radius cannot swallow a room.
         use_observation_radius: associate when the distance is below
             max(artifact radius, observation radius) instead of the artifact's alone.
-        stability: ``"paper"`` compares sigma of Eq. (8) (m^2) with rho/2 as the
-            paper does; ``"rms"`` compares sqrt(sigma) (m), stricter for small objects.
+        stability: ``"rms"`` (default) compares sqrt(sigma), the RMS distance of the
+            window from its mean [m], with rho/2 [m]; ``"paper"`` compares sigma of
+            Eq. (8) itself [m^2] with rho/2 [m], as the paper writes it. The units
+            differ there, and since association already keeps each observation
+            within rho of the mean, sigma <= rho^2 < rho/2 for any rho < 0.5 m: the
+            literal test then never rejects a small object, however noisy.
         temporary_timeout: temporary artifacts unseen this long expire [s, data time].
         stabilizer_period: how often the stabilizer thread runs [s, wall time].
         stabilizer: ``"thread"`` (asynchronous, as in the paper) or ``"inline"``
@@ -215,7 +219,7 @@ class ManagerParams:
     min_association_radius: float = 0.25
     max_association_radius: float = 1.5
     use_observation_radius: bool = True
-    stability: Literal["paper", "rms"] = "paper"
+    stability: Literal["paper", "rms"] = "rms"
     temporary_timeout: float = 30.0
     stabilizer_period: float = 0.05
     stabilizer: Literal["thread", "inline"] = "thread"

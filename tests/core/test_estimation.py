@@ -1,0 +1,237 @@
+"""Camera and lidar centroids (Section III-A) on hand-built scenes with known answers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+from scipy import ndimage
+
+from artmap.core.estimation import (
+    LidarProjection,
+    camera_centroid,
+    lidar_centroid,
+    lidar_outlier_parameters,
+    nearest_dominant_cluster,
+    radius_from_extents,
+    radius_outlier_filter,
+    voxel_downsample,
+)
+from artmap.core.params import CameraCentroidParams, DepthClusterParams, LidarCentroidParams
+from artmap.core.types import CameraIntrinsics
+
+# The object: a fronto-parallel plate at z = 2 m covering columns 200..299 and rows 150..349.
+U0, U1, V0, V1, Z_OBJ, Z_WALL = 200, 300, 150, 350, 2.0, 5.0
+
+
+def plate_scene(
+    K: CameraIntrinsics, rng: np.random.Generator | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Depth (wall at 5 m, plate at 2 m, optional D455-like noise 0.005 z^2) and the plate's exact mask."""
+    depth = np.full(K.shape, Z_WALL)
+    depth[V0:V1, U0:U1] = Z_OBJ
+    if rng is not None:
+        depth = depth + rng.normal(0.0, 1.0, depth.shape) * 0.005 * depth**2
+    mask = np.zeros(K.shape, bool)
+    mask[V0:V1, U0:U1] = True
+    return depth.astype(np.float32), mask
+
+
+def plate_surface_centroid(K: CameraIntrinsics) -> np.ndarray:
+    """Hand-computed: mean column 249.5, mean row 249.5 -> x = (249.5 - 319.5) 2 / 500, y = (249.5 - 239.5) 2 / 500."""
+    return np.array([(249.5 - K.cx) * Z_OBJ / K.fx, (249.5 - K.cy) * Z_OBJ / K.fy, Z_OBJ])
+
+
+def test_camera_centroid_of_a_plate(K: CameraIntrinsics) -> None:
+    depth, mask = plate_scene(K)
+    est = camera_centroid(mask, depth, K, 0.3, CameraCentroidParams())
+    assert est is not None
+    np.testing.assert_allclose(est.centroid, [-0.28, 0.04, 2.0], atol=5e-3)
+    np.testing.assert_allclose(est.centroid, plate_surface_centroid(K), atol=5e-3)
+    # extents 0.396 (x) and 0.796 (y) m: rho = 0.5 * (0.796 + 0.396) / 2 = 0.298 m
+    assert est.radius == pytest.approx(0.298, abs=0.01)
+
+
+def test_mask_bleeding_onto_a_wall_behind_keeps_the_object(
+    K: CameraIntrinsics, rng: np.random.Generator
+) -> None:
+    """A 3-px bleed puts a dense band of wall pixels 3 m behind the plate into the mask."""
+    depth, mask = plate_scene(K, rng)
+    bled = ndimage.binary_dilation(mask, iterations=3)
+    assert (bled & ~mask).sum() > 1500  # ~1800 px: a dense band, not a few outliers
+    est = camera_centroid(bled, depth, K, 0.3, CameraCentroidParams())
+    assert est is not None
+    assert np.linalg.norm(est.centroid - plate_surface_centroid(K)) < 0.02
+    # The paper's pipeline alone (voxel grid + radius filter) keeps the dense band:
+    paper_only = CameraCentroidParams(depth_cluster=DepthClusterParams(enabled=False))
+    naive = camera_centroid(bled, depth, K, 0.3, paper_only)
+    assert naive is not None
+    assert np.linalg.norm(naive.centroid - plate_surface_centroid(K)) > 0.10
+
+
+def test_invalid_depth_is_dropped(K: CameraIntrinsics) -> None:
+    depth, mask = plate_scene(K)
+    # Punch holes of every invalid kind into the left half of the plate.
+    depth[V0:V1, U0:250][::4] = 0.0
+    depth[V0:V1, U0:250][1::4] = np.nan
+    depth[V0:V1, U0:250][2::4] = np.inf
+    depth[V0:V1, U0:250][3::4] = 0.1  # below min_C = 0.3
+    est = camera_centroid(mask, depth, K, 0.3, CameraCentroidParams())
+    assert est is not None
+    # Only the right half (columns 250..299) remains: mean column 274.5 -> x = -0.18 m.
+    assert est.centroid[0] == pytest.approx((274.5 - K.cx) * 2.0 / K.fx, abs=5e-3)
+    assert est.centroid[2] == pytest.approx(2.0, abs=1e-6)
+    far = np.full(K.shape, 25.0, np.float32)  # beyond max_range = 20 m
+    assert camera_centroid(mask, far, K, 0.3, CameraCentroidParams()) is None
+
+
+def test_empty_mask_gives_no_estimate(K: CameraIntrinsics) -> None:
+    depth, _ = plate_scene(K)
+    assert camera_centroid(np.zeros(K.shape, bool), depth, K, 0.3, CameraCentroidParams()) is None
+
+
+def test_radius_from_a_known_box_of_points(rng: np.random.Generator) -> None:
+    # A box 0.4 x 1.0 x 0.6 m: the two largest extents are 1.0 and 0.6 -> mean 0.8, radius 0.4.
+    pts = rng.uniform([-0.2, -0.5, -0.3], [0.2, 0.5, 0.3], (5000, 3))
+    pts[:8] = [[sx * 0.2, sy * 0.5, sz * 0.3] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]
+    assert radius_from_extents(pts, scale=0.5) == pytest.approx(0.4, abs=1e-12)
+    assert radius_from_extents(pts, scale=1.0) == pytest.approx(0.8, abs=1e-12)
+
+
+def test_voxel_downsample_hand_computed() -> None:
+    # voxel 1 m, origin = min - 0.5 = (-0.5, -0.5, -0.5): voxels [-0.5, 0.5) and [0.5, 1.5) along x
+    pts = np.array([[0.0, 0.0, 0.0], [0.4, 0.0, 0.0], [1.0, 0.0, 0.0], [1.2, 0.2, 0.0]])
+    out = voxel_downsample(pts, 1.0)
+    np.testing.assert_allclose(out, [[0.2, 0.0, 0.0], [1.1, 0.1, 0.0]])
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    pts=arrays(np.float64, st.tuples(st.integers(1, 300), st.just(3)), elements=st.floats(-3, 3)),
+    voxel=st.floats(0.05, 1.0),
+)
+def test_voxel_downsample_matches_brute_force(pts: np.ndarray, voxel: float) -> None:
+    origin = pts.min(axis=0) - voxel / 2
+    keys = np.floor((pts - origin) / voxel).astype(np.int64)
+    _, inv = np.unique(keys, axis=0, return_inverse=True)
+    inv = inv.reshape(-1)
+    expected = np.array([pts[inv == k].mean(axis=0) for k in range(inv.max() + 1)])
+    out = voxel_downsample(pts, voxel)
+    assert len(out) == len(expected)
+    np.testing.assert_allclose(np.sort(out, axis=0), np.sort(expected, axis=0), atol=1e-9)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    pts=arrays(np.float64, st.tuples(st.integers(1, 200), st.just(3)), elements=st.floats(-1, 1)),
+    radius=st.floats(0.05, 0.8),
+    k=st.integers(1, 6),
+)
+def test_radius_outlier_filter_matches_brute_force(pts: np.ndarray, radius: float, k: int) -> None:
+    d2 = ((pts[:, None, :] - pts[None, :, :]) ** 2).sum(-1)
+    # inclusive radius; the tolerance avoids deciding float ties differently from the kernel
+    near = d2 <= radius * radius
+    neighbours = near.sum(1) - 1
+    margin = np.abs(d2 - radius * radius) < 1e-9
+    if margin.any():
+        return  # a pair exactly on the sphere: either answer is right
+    expected = pts[neighbours >= k]
+    np.testing.assert_array_equal(radius_outlier_filter(pts, radius, k), expected)
+
+
+def test_radius_outlier_removes_isolated_points(rng: np.random.Generator) -> None:
+    cloud = rng.normal(0.0, 0.05, (500, 3))
+    outliers = np.array([[1.0, 1.0, 1.0], [-1.0, 0.5, 2.0]])
+    kept = radius_outlier_filter(np.vstack([cloud, outliers]), 0.1, 3)
+    assert len(kept) >= 480
+    assert not np.any(np.all(np.isin(kept, outliers), axis=1))
+
+
+def test_nearest_dominant_cluster_prefers_the_near_object() -> None:
+    params = DepthClusterParams()
+    z = np.r_[
+        np.full(1000, 2.0), np.full(3000, 5.0), np.full(10, 1.0)
+    ]  # object, bigger wall, a few specks
+    keep = nearest_dominant_cluster(z, params)
+    assert keep[:1000].all() and not keep[1000:].any()
+    # Dominance: a near cluster under 30 % of the largest loses.
+    z = np.r_[np.full(200, 2.0), np.full(1000, 5.0)]
+    keep = nearest_dominant_cluster(z, params)
+    assert not keep[:200].any() and keep[200:].all()
+
+
+def test_nearest_dominant_cluster_keeps_tails_down_to_the_valley(rng: np.random.Generator) -> None:
+    obj = rng.normal(2.0, 0.05, 5000)
+    wall = rng.normal(5.0, 0.1, 2000)
+    keep = nearest_dominant_cluster(np.r_[obj, wall], DepthClusterParams())
+    assert keep[:5000].mean() > 0.999 and keep[5000:].sum() == 0
+
+
+def test_lidar_outlier_parameters_scale_with_point_count() -> None:
+    p = (
+        LidarCentroidParams()
+    )  # scale 2.0, radius in [0.15, 0.6], fraction 0.05, at most 5 neighbours
+    assert lidar_outlier_parameters(5, p) == (0.6, 0)  # too few points: filter off
+    assert lidar_outlier_parameters(16, p) == (pytest.approx(0.5), 1)  # 2 / sqrt(16), round(0.8)
+    assert lidar_outlier_parameters(100, p) == (pytest.approx(0.2), 5)  # 2 / 10, round(5)
+    assert lidar_outlier_parameters(400, p) == (pytest.approx(0.15), 5)  # clipped both
+
+
+def lidar_scene(K: CameraIntrinsics) -> tuple[np.ndarray, np.ndarray]:
+    """Lidar frame = x forward, y left, z up; camera 0.1 m below the lidar. Points on plate and wall."""
+    T_camera_lidar = np.eye(4)
+    T_camera_lidar[:3, :3] = [[0, -1, 0], [0, 0, -1], [1, 0, 0]]
+    T_camera_lidar[:3, 3] = [0.0, 0.1, 0.0]
+    cols = np.linspace(-0.6, 0.3, 181)  # camera-frame x
+    rows = np.linspace(-0.4, 0.45, 8)  # camera-frame y (8 "rings")
+    x, y = np.meshgrid(cols, rows)
+    on_plate = (x >= -0.478) & (x <= -0.082) & (y >= -0.358) & (y <= 0.438)
+    z = np.where(on_plate, Z_OBJ, Z_WALL)
+    # a wall point at (x, y, 5) is seen along the same ray as (x, y) * 5/z ...
+    pts_c = np.stack([x * z / Z_OBJ, y * z / Z_OBJ, z], -1).reshape(-1, 3)
+    R, t = T_camera_lidar[:3, :3], T_camera_lidar[:3, 3]
+    pts_l = (pts_c - t) @ R  # inverse transform
+    return pts_l, T_camera_lidar
+
+
+def test_lidar_projection_and_centroid(K: CameraIntrinsics) -> None:
+    pts_l, T = lidar_scene(K)
+    behind = np.array([[-3.0, 0.0, 0.0]])  # behind the camera: must be dropped
+    proj = LidarProjection.from_scan(np.vstack([pts_l, behind]), T, K, LidarCentroidParams())
+    assert len(proj) == len(pts_l)
+    _, mask = plate_scene(K)
+    bled = ndimage.binary_dilation(mask, iterations=3)
+    est = lidar_centroid(proj, bled, LidarCentroidParams())
+    assert est is not None
+    # only plate points (z = 2) survive the range-cluster step, even with the bleed
+    assert est.centroid[2] == pytest.approx(2.0, abs=1e-9)
+    pts = proj.points_in_mask(mask)
+    pts = pts[pts[:, 2] < 3]
+    np.testing.assert_allclose(est.centroid, pts.mean(axis=0), atol=1e-9)
+
+
+def test_lidar_points_outside_the_image_or_range_are_dropped(K: CameraIntrinsics) -> None:
+    T = np.eye(4)  # lidar frame == camera frame here
+    pts = np.array(
+        [
+            [0.0, 0.0, 2.0],  # centre of the image
+            [10.0, 0.0, 1.0],  # far outside the image (u = 5319.5)
+            [0.0, 0.0, 0.1],  # closer than min_range 0.2
+            [np.nan, 0.0, 2.0],  # invalid return
+            [0.0, 0.0, 200.0],  # beyond max_range 150
+        ]
+    )
+    proj = LidarProjection.from_scan(pts, T, K, LidarCentroidParams())
+    assert len(proj) == 1
+    assert proj.pixels[0] == 240 * 640 + 320  # (319.5, 239.5) rounds to column 320, row 240
+
+
+def test_no_lidar_points_in_mask_gives_none(K: CameraIntrinsics) -> None:
+    pts_l, T = lidar_scene(K)
+    proj = LidarProjection.from_scan(pts_l, T, K, LidarCentroidParams())
+    mask = np.zeros(K.shape, bool)
+    mask[0:5, 600:640] = True
+    assert lidar_centroid(proj, mask, LidarCentroidParams()) is None
+    assert lidar_centroid(LidarProjection.empty(), mask, LidarCentroidParams()) is None

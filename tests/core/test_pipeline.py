@@ -1,0 +1,149 @@
+"""The whole pipeline (Fig. 2) on rendered scenes with exact ground truth."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from artmap.core.params import ManagerParams, MapperParams
+from artmap.core.pipeline import ArtifactsMapper
+from artmap.core.types import Detection, Frame, Sensor, SensorSetup
+from artmap.errors import InputError
+from artmap.sim.synthetic import example_path, example_scene
+
+
+def run(
+    setup: SensorSetup, n_frames: int = 40, classes: tuple[str, ...] | None = None
+) -> ArtifactsMapper:
+    params = MapperParams(
+        sensors=setup, classes=classes, manager=ManagerParams(stabilizer="inline")
+    )
+    scene = example_scene(seed=1)
+    mapper = ArtifactsMapper(params)
+    for i, T in enumerate(example_path(n_frames)):
+        r = scene.render(T, stamp=i * 100_000_000)
+        mapper.process(r.frame, r.detections)
+    mapper.finalize()
+    return mapper
+
+
+@pytest.fixture(scope="module")
+def fusion_run() -> ArtifactsMapper:
+    return run(SensorSetup.FUSION)
+
+
+def test_fusion_finds_every_object_once(fusion_run: ArtifactsMapper) -> None:
+    scene = example_scene()
+    arts = fusion_run.stable_artifacts()
+    assert len(arts) == len(scene.objects)
+    for obj in scene.objects:
+        same = [a for a in arts if a.class_name == obj.class_name]
+        err = min(np.linalg.norm(a.position[:2] - np.asarray(obj.center[:2])) for a in same)
+        assert err < obj.radius, obj
+    # the observations came from both sensors, in the map frame
+    assert all(
+        a.sensor_counts.get("camera", 0) > 0 and a.sensor_counts.get("lidar", 0) > 0 for a in arts
+    )
+
+
+@pytest.mark.parametrize("setup", [SensorSetup.CAMERA, SensorSetup.LIDAR])
+def test_single_sensor_setups_use_one_sensor(setup: SensorSetup) -> None:
+    mapper = run(setup, n_frames=20)
+    arts = mapper.stable_artifacts()
+    assert arts
+    assert all(set(a.sensor_counts) == {setup.value} for a in arts)
+
+
+def test_runtime_class_filter() -> None:
+    scene = example_scene(seed=2)
+    mapper = ArtifactsMapper(
+        MapperParams(classes=("person",), manager=ManagerParams(stabilizer="inline"))
+    )
+    poses = list(example_path(40))
+    for i, T in enumerate(poses[:20]):
+        r = scene.render(T, stamp=i * 100_000_000)
+        assert all(o.class_name == "person" for o in mapper.process(r.frame, r.detections))
+    mapper.set_classes({"person", "plant"})  # changed while running
+    seen = set()
+    for i, T in enumerate(poses[20:], start=20):
+        r = scene.render(T, stamp=i * 100_000_000)
+        seen |= {o.class_name for o in mapper.process(r.frame, r.detections)}
+    assert seen <= {"person", "plant"} and "plant" in seen
+    assert mapper.stats.filtered_class > 0
+
+
+def test_observation_is_in_the_map_frame_with_eq6_angle(K) -> None:  # type: ignore[no-untyped-def]
+    # camera 1 m above the map origin looking along map +x; a plate 3 m ahead
+    T_map_camera = np.eye(4)
+    T_map_camera[:3, :3] = [[0, 0, 1], [-1, 0, 0], [0, -1, 0]]
+    T_map_camera[:3, 3] = [0.0, 0.0, 1.0]
+    depth = np.zeros(K.shape, np.float32)
+    depth[200:280, 280:360] = 3.0
+    mask = depth > 0
+    frame = Frame(stamp=5, intrinsics=K, T_map_camera=T_map_camera, depth=depth)
+    mapper = ArtifactsMapper(MapperParams(manager=ManagerParams(stabilizer="inline")))
+    (o,) = mapper.process(frame, [Detection("box", 0.8, mask)])
+    # plate centre: column 319.5 -> x_c = 0, row 239.5 -> y_c = 0, z_c = 3 -> map (3, 0, 1)
+    np.testing.assert_allclose(o.position, [3.0, 0.0, 1.0], atol=5e-3)
+    assert o.view_angle == pytest.approx(0.0, abs=2e-3) and o.distance == pytest.approx(
+        3.0, abs=5e-3
+    )
+    assert o.sensors == {Sensor.CAMERA} and o.stamp == 5 and o.score == 0.8
+
+
+def test_wrong_mask_shape_raises_or_is_counted(K) -> None:  # type: ignore[no-untyped-def]
+    frame = Frame(stamp=0, intrinsics=K, T_map_camera=np.eye(4), depth=np.ones(K.shape, np.float32))
+    bad = Detection("chair", 0.9, np.ones((10, 10), bool))
+    mapper = ArtifactsMapper(MapperParams(manager=ManagerParams(stabilizer="inline")))
+    with pytest.raises(InputError, match=r"mask shape \(10, 10\)"):
+        mapper.process(frame, [bad])
+    good = Detection("chair", 0.9, np.ones(K.shape, bool))
+    out = mapper.process(frame, [bad, good], on_error="skip")
+    assert len(out) == 1 and mapper.stats.invalid_detections == 1
+
+
+def test_masks_without_depth_or_points_are_counted(K) -> None:  # type: ignore[no-untyped-def]
+    frame = Frame(
+        stamp=0, intrinsics=K, T_map_camera=np.eye(4), depth=np.zeros(K.shape, np.float32)
+    )
+    mapper = ArtifactsMapper(MapperParams(manager=ManagerParams(stabilizer="inline")))
+    assert mapper.process(frame, [Detection("chair", 0.9, np.ones(K.shape, bool))]) == []
+    assert mapper.process(frame, [Detection("chair", 0.9, np.zeros(K.shape, bool))]) == []
+    assert mapper.stats.no_estimate == 2 and mapper.stats.observations == 0
+
+
+def test_score_threshold(K) -> None:  # type: ignore[no-untyped-def]
+    frame = Frame(stamp=0, intrinsics=K, T_map_camera=np.eye(4), depth=np.ones(K.shape, np.float32))
+    mapper = ArtifactsMapper(
+        MapperParams(min_score=0.5, manager=ManagerParams(stabilizer="inline"))
+    )
+    out = mapper.process(
+        frame,
+        [Detection("a", 0.4, np.ones(K.shape, bool)), Detection("b", 0.6, np.ones(K.shape, bool))],
+    )
+    assert [o.class_name for o in out] == ["b"] and mapper.stats.filtered_score == 1
+
+
+def test_threaded_stabilizer_gives_the_same_map_as_inline(fusion_run: ArtifactsMapper) -> None:
+    scene = example_scene(seed=1)
+    mapper = ArtifactsMapper(
+        MapperParams(manager=ManagerParams(stabilizer="thread", stabilizer_period=0.001))
+    )
+    assert mapper.manager.running
+    for i, T in enumerate(example_path(40)):
+        r = scene.render(T, stamp=i * 100_000_000)
+        mapper.process(r.frame, r.detections)
+    threaded = mapper.finalize()
+    assert not mapper.manager.running
+    inline = fusion_run.stable_artifacts()
+    assert len(threaded) == len(inline)
+    for a, b in zip(
+        sorted(threaded, key=lambda a: a.id), sorted(inline, key=lambda a: a.id), strict=True
+    ):
+        assert a.class_name == b.class_name
+        np.testing.assert_allclose(a.position, b.position, atol=0.05)
+
+
+def test_finalize_is_idempotent(fusion_run: ArtifactsMapper) -> None:
+    first = fusion_run.finalize()
+    assert [a.id for a in fusion_run.finalize()] == [a.id for a in first]
