@@ -174,9 +174,10 @@ def camera_centroid(
     """
     width = intrinsics.width
     idx = np.flatnonzero(mask)
-    z = depth.ravel()[idx]
-    valid = (z >= min_depth) & (z <= params.max_range)  # NaN compares False: dropped too
-    idx, z = idx[valid], z[valid].astype(np.float64)
+    z_raw = depth.ravel()[idx]
+    valid = (z_raw >= min_depth) & (z_raw <= params.max_range)  # NaN compares False: dropped too
+    idx = idx[valid]
+    z = z_raw[valid].astype(np.float64)
     if len(z) < params.min_points:
         return None
     keep = nearest_dominant_cluster(z, params.depth_cluster)

@@ -98,12 +98,12 @@ def base_from_camera(T_map_camera: FloatArray) -> FloatArray:
     """
     forward = T_map_camera[:3, 2].copy()
     forward[2] = 0.0
-    norm = np.linalg.norm(forward)
+    norm = float(np.linalg.norm(forward))
     if norm < 1e-6:
         right = T_map_camera[:3, 0].copy()
         right[2] = 0.0
         forward = np.array([right[1], -right[0], 0.0])
-        norm = np.linalg.norm(forward)
+        norm = float(np.linalg.norm(forward))
         if norm < 1e-9:  # pragma: no cover - a rotation cannot have both degenerate
             forward, norm = np.array([1.0, 0.0, 0.0]), 1.0
     x = forward / norm
