@@ -27,6 +27,7 @@ from artmap.errors import (
     InputError,
     MapFormatError,
 )
+from artmap.io.map_yaml import load_map, save_map
 from artmap.mapper import Mapper
 
 __all__ = [
@@ -43,4 +44,6 @@ __all__ = [
     "Observation",
     "Sensor",
     "__version__",
+    "load_map",
+    "save_map",
 ]

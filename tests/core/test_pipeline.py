@@ -147,3 +147,35 @@ def test_threaded_stabilizer_gives_the_same_map_as_inline(fusion_run: ArtifactsM
 def test_finalize_is_idempotent(fusion_run: ArtifactsMapper) -> None:
     first = fusion_run.finalize()
     assert [a.id for a in fusion_run.finalize()] == [a.id for a in first]
+
+
+def test_hammering_process_from_threads_while_the_stabilizer_runs() -> None:
+    scene = example_scene(seed=3)
+    rendered = [scene.render(T, stamp=i * 100_000_000) for i, T in enumerate(example_path(12))]
+    mapper = ArtifactsMapper(
+        MapperParams(manager=ManagerParams(stabilizer="thread", stabilizer_period=0.0005))
+    )
+    errors: list[BaseException] = []
+    produced = [0, 0, 0]
+
+    def worker(k: int) -> None:
+        try:
+            for _ in range(3):
+                for r in rendered:
+                    produced[k] += len(mapper.process(r.frame, r.detections))
+                    mapper.stable_artifacts()
+        except BaseException as exc:  # pragma: no cover - reported below
+            errors.append(exc)
+
+    import threading
+
+    threads = [threading.Thread(target=worker, args=(k,)) for k in range(3)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    arts = mapper.finalize()
+    assert not errors
+    assert mapper.stats.observations == sum(produced) == mapper.manager.stats.observations
+    assert sum(a.observations for a in arts) <= sum(produced)
+    assert 1 <= len(arts) <= len(scene.objects)
