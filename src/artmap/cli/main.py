@@ -235,6 +235,18 @@ def config_check(path: Annotated[Path, typer.Argument(help="A YAML config file."
     console.print(f"[green]{path}: valid")
 
 
+# ----------------------------------------------------------------------------- plug-ins
+
+
+def _register_commands() -> None:
+    from artmap.cli import segment
+
+    segment.register(app, console)
+
+
+_register_commands()
+
+
 # ----------------------------------------------------------------------------- entry
 
 
