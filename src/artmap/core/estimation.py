@@ -7,20 +7,26 @@ scan once per frame with Eq. (2) (:class:`LidarProjection`), then per mask keep
 the points whose pixel lies in the mask, keep the nearest dominant range
 cluster, radius outlier removal with count-scaled parameters, mean.
 
-All steps are vectorized over pixels and points; the only compiled piece is
-the radius-neighbour count (:mod:`artmap.core._kernels`).
+Each path runs as a few compiled passes (:mod:`artmap.core._kernels`): the
+camera path goes from the mask and depth images to the centroid in one call
+(no full-image index arrays, no per-step copies), the scan is projected in one
+pass per frame, and the lidar path is one call to select and one to filter.
+The public step functions below (:func:`nearest_dominant_cluster`,
+:func:`voxel_downsample`, :func:`radius_outlier_filter`) compute the same steps
+on their own, for reuse and testing.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
+from artmap.core import _kernels
 from artmap.core._kernels import radius_neighbor_counts, voxel_centroids
-from artmap.core.geometry import backproject, pixel_index, project, transform_points
 from artmap.core.params import CameraCentroidParams, DepthClusterParams, LidarCentroidParams
 from artmap.core.types import BoolArray, CameraIntrinsics, FloatArray
 
@@ -69,36 +75,62 @@ def nearest_dominant_cluster(depth: FloatArray, params: DepthClusterParams) -> B
     n = len(depth)
     if n == 0 or not params.enabled:
         return np.ones(n, dtype=bool)
-    g = params.bin_growth
-    if g > 0:
-        t = np.log1p(depth * (g / params.bin_width)) / g
-    else:
-        t = depth / params.bin_width
-    bins = np.floor(t).astype(np.int64)
-    bins -= bins.min()
-    hist = np.bincount(bins)
-    threshold = max(1.0, params.valley_fraction * float(hist.max()))
-    occupied = np.flatnonzero(hist >= threshold)
-    split = np.flatnonzero(np.diff(occupied) > params.max_gap_bins + 1)
-    starts = occupied[np.r_[0, split + 1]]
-    ends = occupied[np.r_[split, len(occupied) - 1]]
-    csum = np.r_[0, np.cumsum(hist)]
-    mass = csum[ends + 1] - csum[starts]
-    chosen = int(np.argmax(mass >= params.dominance * mass.max()))  # first = nearest
-    lo, hi = int(starts[chosen]), int(ends[chosen])
-    lo -= _slope_run(hist[: lo + 1][::-1])
-    hi += _slope_run(hist[hi:])
-    return (bins >= lo) & (bins <= hi)
+    return _kernels.cluster_select(
+        np.ascontiguousarray(depth, dtype=np.float64), *_cluster_args(params)
+    )
 
 
-def _slope_run(h: npt.NDArray[np.int64]) -> int:
-    """How many bins past ``h[0]`` the histogram keeps falling (non-increasing, non-empty)."""
-    if len(h) < 2:
-        return 0
-    step = h[1:]
-    ok = (step <= h[:-1]) & (step > 0)
-    stop = np.flatnonzero(~ok)
-    return int(stop[0]) if len(stop) else len(step)
+def _cluster_args(params: DepthClusterParams) -> tuple[float, float, float, float, int, float]:
+    """``(k, g, 1 / w, valley_fraction, max_gap_bins, dominance)``: bin ``floor(log1p(k z) / g)``."""
+    g = float(params.bin_growth)
+    return (
+        g / params.bin_width,
+        g,
+        1.0 / params.bin_width,
+        float(params.valley_fraction),
+        int(params.max_gap_bins),
+        float(params.dominance),
+    )
+
+
+@functools.lru_cache(maxsize=32)
+def _bin_lut(params: DepthClusterParams, z_max: float) -> tuple[npt.NDArray[np.int64], float, int]:
+    """Bin lookup table over ``[0, z_max]`` in steps of ``bin_width / 32``.
+
+    Entry ``q`` is the bin of every depth in ``[q, q + 1) * step`` (bins are
+    monotonic in depth), or -1 where a bin edge falls inside that step and the
+    kernel computes the bin exactly. Returns ``(lut, 1 / step, number of bins)``.
+    """
+    k, g, inv_w = _cluster_args(params)[:3]
+
+    def bins(z: npt.NDArray[np.float64]) -> npt.NDArray[np.int64]:
+        t = np.log1p(z * k) / g if g > 0 else z * inv_w
+        return np.floor(t).astype(np.int64)
+
+    step = params.bin_width / 32.0
+    q = np.arange(int(z_max / step) + 2, dtype=np.float64)
+    lo, hi = bins(q * step * (1.0 - 1e-9)), bins((q + 1.0) * step * (1.0 + 1e-9))
+    lut = np.where(lo == hi, lo, -1).astype(np.int64)
+    return lut, 1.0 / step, int(bins(np.array([z_max * (1.0 + 1e-9)]))[0]) + 2
+
+
+def _flat_mask(mask: BoolArray) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.uint64]]:
+    """A boolean image as flat uint8 bytes (no copy when possible) and its 8-byte words."""
+    m = np.asarray(mask)
+    if m.dtype not in (np.bool_, np.uint8, np.int8):
+        m = m != 0
+    m = np.ascontiguousarray(m).reshape(-1).view(np.uint8)
+    if m.ctypes.data % 8:
+        m = m.copy()
+    return m, m[: len(m) // 8 * 8].view(np.uint64)
+
+
+def _estimate(stats: npt.NDArray[np.float64], scale: float) -> CentroidEstimate:
+    """A :class:`CentroidEstimate` from ``[_, n, sum xyz, min xyz, max xyz]`` kernel statistics."""
+    n = int(stats[1])
+    extents = np.sort(stats[8:11] - stats[5:8])
+    radius = float(scale * 0.5 * (extents[1] + extents[2]))
+    return CentroidEstimate(stats[2:5] / n, radius, n)
 
 
 def voxel_downsample(points: FloatArray, voxel_size: float) -> FloatArray:
@@ -172,26 +204,44 @@ def camera_centroid(
     Returns:
         The estimate, or None when fewer than ``params.min_points`` points survive.
     """
-    width = intrinsics.width
-    idx = np.flatnonzero(mask)
-    z_raw = depth.ravel()[idx]
-    valid = (z_raw >= min_depth) & (z_raw <= params.max_range)  # NaN compares False: dropped too
-    idx = idx[valid]
-    z = z_raw[valid].astype(np.float64)
-    if len(z) < params.min_points:
-        return None
-    keep = nearest_dominant_cluster(z, params.depth_cluster)
-    idx, z = idx[keep], z[keep]
-    points = backproject(
-        (idx % width).astype(np.float64), (idx // width).astype(np.float64), z, intrinsics
+    flat, words = _flat_mask(mask)
+    d = np.ascontiguousarray(depth).reshape(-1)
+    if d.dtype not in (np.float32, np.float64):
+        d = d.astype(np.float64)
+    if len(d) != len(flat):
+        raise ValueError(f"mask has {len(flat)} pixels, depth has {len(d)}")
+    dc = params.depth_cluster
+    lut, lut_inv_step, n_bins = _bin_lut(dc, float(params.max_range))
+    k, g, inv_w, valley, gap, dominance = _cluster_args(dc)
+    stats = _kernels.camera_cloud_stats(
+        flat,
+        words,
+        d,
+        intrinsics.width,
+        float(intrinsics.fx),
+        float(intrinsics.fy),
+        float(intrinsics.cx),
+        float(intrinsics.cy),
+        d.dtype.type(min_depth),  # compared in the depth dtype, as numpy does
+        d.dtype.type(params.max_range),
+        params.min_points,
+        bool(dc.enabled),
+        lut,
+        lut_inv_step,
+        n_bins,
+        k,
+        g,
+        inv_w,
+        valley,
+        gap,
+        dominance,
+        float(params.voxel_size),
+        float(params.outlier_radius),
+        int(params.outlier_min_neighbors),
     )
-    points = voxel_downsample(points, params.voxel_size)
-    points = radius_outlier_filter(points, params.outlier_radius, params.outlier_min_neighbors)
-    if len(points) < params.min_points:
+    if stats[0] < params.min_points or stats[1] < params.min_points:
         return None
-    return CentroidEstimate(
-        points.mean(axis=0), radius_from_extents(points, params.radius_scale), len(points)
-    )
+    return _estimate(stats, params.radius_scale)
 
 
 # --------------------------------------------------------------------------- lidar
@@ -228,15 +278,23 @@ class LidarProjection:
         Drops non-finite points, points outside ``[min_range, max_range]`` of the
         lidar, behind the camera (z <= ``min_z``) or outside the image.
         """
-        pts = points_lidar
-        rng2 = np.einsum("ij,ij->i", pts, pts)  # NaN stays NaN and fails both tests
-        ok = (rng2 >= params.min_range**2) & (rng2 <= params.max_range**2)
-        pts_c = transform_points(T_camera_lidar, pts[ok])
-        front = pts_c[:, 2] > params.min_z
-        pts_c = pts_c[front]
-        u, v = project(pts_c, intrinsics)
-        pix, inside = pixel_index(u, v, intrinsics)
-        return cls(np.ascontiguousarray(pts_c[inside]), pix[inside])
+        pts = np.ascontiguousarray(points_lidar, dtype=np.float64)
+        T = np.asarray(T_camera_lidar, dtype=np.float64)
+        pts_c, pix = _kernels.project_scan(
+            pts,
+            np.ascontiguousarray(T[:3, :3]),
+            np.ascontiguousarray(T[:3, 3]),
+            float(intrinsics.fx),
+            float(intrinsics.fy),
+            float(intrinsics.cx),
+            float(intrinsics.cy),
+            intrinsics.width,
+            intrinsics.height,
+            float(params.min_range) ** 2,
+            float(params.max_range) ** 2,
+            float(params.min_z),
+        )
+        return cls(pts_c, pix)
 
     def __len__(self) -> int:
         return len(self.pixels)
@@ -255,15 +313,28 @@ def lidar_centroid(
 
     Returns None when fewer than ``params.min_points`` points survive.
     """
-    points = projection.points_in_mask(mask)
-    if len(points) < params.min_points:
+    if len(projection.pixels) < params.min_points:
         return None
-    ranges = np.sqrt(np.einsum("ij,ij->i", points, points))
-    points = points[nearest_dominant_cluster(ranges, params.depth_cluster)]
-    radius, k = lidar_outlier_parameters(len(points), params)
-    points = radius_outlier_filter(points, radius, k)
-    if len(points) < params.min_points:
-        return None
-    return CentroidEstimate(
-        points.mean(axis=0), radius_from_extents(points, params.radius_scale), len(points)
+    flat, _ = _flat_mask(mask)
+    dc = params.depth_cluster
+    k, g, inv_w, valley, gap, dominance = _cluster_args(dc)
+    n_in, points = _kernels.lidar_mask_select(
+        np.ascontiguousarray(projection.points_camera, dtype=np.float64),
+        projection.pixels,
+        flat,
+        params.min_points,
+        bool(dc.enabled),
+        k,
+        g,
+        inv_w,
+        valley,
+        gap,
+        dominance,
     )
+    if n_in < params.min_points:
+        return None
+    radius, k_min = lidar_outlier_parameters(len(points), params)
+    stats = _kernels.radius_filter_stats(points, float(radius), int(k_min))
+    if stats[1] < params.min_points:
+        return None
+    return _estimate(stats, params.radius_scale)
