@@ -239,9 +239,10 @@ def config_check(path: Annotated[Path, typer.Argument(help="A YAML config file."
 
 
 def _register_commands() -> None:
-    from artmap.cli import segment
+    from artmap.cli import map_commands, segment
 
     segment.register(app, console)
+    map_commands.register(app, console)
 
 
 _register_commands()

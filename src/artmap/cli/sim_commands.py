@@ -1,0 +1,278 @@
+"""Simulator and evaluation commands: ``demo``, ``simulate``, ``evaluate``, ``experiment``.
+
+``register(app)`` adds them to the ``artmap`` typer app (called from ``artmap.cli.main``).
+"""
+
+from __future__ import annotations
+
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from artmap.core.types import SensorSetup
+
+console = Console()
+err_console = Console(stderr=True)
+
+#: the sim's mapper config (documented in docs/simulator.md); None: the paper defaults
+DEFAULT_SIM_CONFIG = "configs/default.yaml"
+
+
+def _progress(extra: str = "") -> Progress:
+    return Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn(extra),
+        TimeElapsedColumn(),
+        console=err_console,
+        transient=False,
+    )
+
+
+def _config(path: Path | None):  # type: ignore[no-untyped-def]
+    """The mapper config: ``--config`` or the simulator's default config."""
+    import importlib.resources
+
+    from artmap.config import config_from_dict, load_config
+
+    if path is not None:
+        return load_config(path)
+    res = importlib.resources.files("artmap.sim").joinpath(DEFAULT_SIM_CONFIG)
+    if res.is_file():
+        import yaml
+
+        return config_from_dict(
+            yaml.safe_load(res.read_text(encoding="utf-8")), "sim default config"
+        )
+    return config_from_dict({}, "<defaults>")
+
+
+def _simulate_and_write(
+    world: str,
+    seed: int,
+    sensors: list[str],
+    profile: str,
+    out: Path,
+    config: Path | None,
+    threads: int,
+    command: str,
+) -> dict:
+    from artmap.eval.report import rich_table
+    from artmap.sim.output import write_setup
+    from artmap.sim.profile import load_profile
+    from artmap.sim.run import simulate
+    from artmap.sim.world import load_world
+
+    spec = load_world(world)
+    prof = load_profile(profile)
+    cfg = _config(config)
+    t0 = time.perf_counter()
+    with _progress("{task.fields[fps]} frames/s") as progress:
+        task = progress.add_task(f"{spec.name} seed {seed} ({prof.name})", total=None, fps="-")
+
+        def on_frame(i: int, n: int) -> None:
+            fps = i / max(time.perf_counter() - t0, 1e-6)
+            progress.update(task, completed=i, total=n, fps=f"{fps:.1f}")
+
+        run = simulate(
+            spec, prof, seed=seed, setups=sensors, config=cfg, nthreads=threads, on_frame=on_frame
+        )
+    evs = {}
+    single = len(sensors) == 1
+    for s in sensors:
+        folder = out if single else out / s
+        evs[s] = write_setup(folder, run, s)
+        import json
+
+        info = json.loads((folder / "run.json").read_text())
+        info["command"] = command
+        (folder / "run.json").write_text(json.dumps(info, indent=2) + "\n")
+    console.print(rich_table(evs, f"{spec.name}, seed {seed}, profile {prof.name}"))
+    console.print(
+        f"{run.frames} frames, {run.path_length_m:.0f} m path, {time.perf_counter() - t0:.1f} s; "
+        f"outputs in {out}"
+    )
+    return evs
+
+
+def register(app: typer.Typer) -> None:
+    """Add the simulator / evaluation commands to ``app``."""
+
+    @app.command()
+    def demo(
+        out: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path(
+            "artmap-demo"
+        ),
+        threads: Annotated[int, typer.Option(help="Ray-casting threads (0: all cores).")] = 0,
+    ) -> None:
+        """The main job: map the office world (seed 0) with camera-lidar fusion and the
+        realistic sensor profile; writes artifacts.yaml, ground_truth.yaml, report.md and
+        map.png into OUT and prints the evaluation."""
+        _simulate_and_write("office", 0, ["fusion"], "realistic", out, None, threads, "artmap demo")
+
+    @app.command()
+    def simulate(
+        world: Annotated[
+            str, typer.Option("--world", "-w", help="office | maze | a world YAML.")
+        ] = "office",
+        seed: Annotated[
+            int, typer.Option(min=0, help="Object placement, path and noise seed.")
+        ] = 0,
+        sensors: Annotated[
+            list[SensorSetup] | None,
+            typer.Option(
+                "--sensors", "-s", help="camera | lidar | fusion (repeatable; default fusion)."
+            ),
+        ] = None,
+        profile: Annotated[
+            str, typer.Option("--profile", "-p", help="ideal | realistic | a profile YAML.")
+        ] = "realistic",
+        out: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path(
+            "artmap-sim"
+        ),
+        config: Annotated[
+            Path | None, typer.Option("--config", "-c", help="Mapper config YAML.")
+        ] = None,
+        threads: Annotated[int, typer.Option(help="Ray-casting threads (0: all cores).")] = 0,
+    ) -> None:
+        """Simulate one run and map it; with several --sensors, one sub-folder per configuration."""
+        setups = [s.value for s in (sensors or [SensorSetup.FUSION])]
+        _simulate_and_write(
+            world, seed, list(dict.fromkeys(setups)), profile, out, config, threads,
+            "artmap " + shlex.join(sys.argv[1:]) if sys.argv[1:] else "artmap simulate",
+        )  # fmt: skip
+
+    @app.command()
+    def evaluate(
+        artifacts: Annotated[Path, typer.Argument(help="An artifacts map YAML.")],
+        ground_truth: Annotated[Path, typer.Argument(help="A ground-truth YAML.")],
+        out: Annotated[
+            Path | None,
+            typer.Option("--out", "-o", help="Write evaluation.json, report.md, map.png here."),
+        ] = None,
+        metric: Annotated[str, typer.Option(help="xy (floor plane) | xyz (3-D distances).")] = "xy",
+        json_: Annotated[
+            bool, typer.Option("--json", help="Print the evaluation as JSON.")
+        ] = False,
+    ) -> None:
+        """Evaluate any artifacts map against any ground truth (the paper's protocol)."""
+        import json
+
+        from artmap.eval.groundtruth import load_ground_truth
+        from artmap.eval.metrics import evaluate as run_eval
+        from artmap.eval.report import rich_table, run_markdown, write_json
+        from artmap.io.atomic import atomic_write_text
+        from artmap.io.map_yaml import load_map
+
+        m = load_map(artifacts)
+        gt = load_ground_truth(ground_truth)
+        ev = run_eval(list(m.artifacts), gt, metric=metric, name=str(artifacts))  # type: ignore[arg-type]
+        if json_:
+            sys.stdout.write(json.dumps(ev.to_dict(), indent=2) + "\n")
+        else:
+            console.print(rich_table({"map": ev}, f"{artifacts} vs {ground_truth}"))
+        if out is not None:
+            from artmap.eval.plots import map_png
+
+            out.mkdir(parents=True, exist_ok=True)
+            write_json(out / "evaluation.json", ev.to_dict())
+            atomic_write_text(out / "report.md", run_markdown(ev, str(artifacts)))
+            map_png(out / "map.png", gt, ev)
+
+    @app.command()
+    def experiment(
+        out: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path(
+            "artmap-experiment"
+        ),
+        profile: Annotated[
+            list[str] | None,
+            typer.Option(
+                "--profile", "-p", help="Profiles (repeatable; default ideal and realistic)."
+            ),
+        ] = None,
+        world: Annotated[
+            list[str] | None,
+            typer.Option("--world", "-w", help="Worlds (repeatable; default office and maze)."),
+        ] = None,
+        seeds: Annotated[int, typer.Option(min=1, help="Seeds per world (0 .. seeds-1).")] = 5,
+        workers: Annotated[int, typer.Option(min=1, help="Worker processes.")] = 2,
+        config: Annotated[
+            Path | None, typer.Option("--config", "-c", help="Mapper config YAML.")
+        ] = None,
+        pictures: Annotated[bool, typer.Option(help="Write a map.png per run.")] = True,
+    ) -> None:
+        """The paper's protocol: worlds x seeds x (camera, lidar, fusion), per profile;
+        prints Table I and the found / correct percentages beside the paper's figures."""
+        from artmap.eval.plots import bar_chart_png
+        from artmap.eval.report import PAPER, rich_table, summary_dict, write_json
+        from artmap.io.atomic import atomic_write_text
+        from artmap.sim.experiment import experiment_markdown, make_tasks, run_experiment
+        from artmap.sim.output import write_run_files
+        from artmap.sim.profile import load_profile
+        from artmap.sim.world import load_world
+
+        profiles = profile or ["ideal", "realistic"]
+        worlds = world or ["office", "maze"]
+        for w in worlds:
+            load_world(w)  # fail early on a bad file
+        for p in profiles:
+            load_profile(p)
+        cfg = _config(config)
+        tasks = make_tasks(
+            out, worlds=worlds, seeds=range(seeds), profiles=profiles, config=cfg,
+            workers=workers, pictures=pictures,
+        )  # fmt: skip
+        t0 = time.perf_counter()
+        with _progress("{task.fields[last]}") as progress:
+            bar = progress.add_task("experiment", total=len(tasks), last="")
+
+            def done(r, i: int, n: int) -> None:  # type: ignore[no-untyped-def]
+                f = r.evaluations.get("fusion")
+                last = f"{r.task.label}: fusion {f.found}/{f.objects}" if f else r.task.label
+                progress.update(bar, completed=i, last=last)
+
+            res = run_experiment(tasks, workers=workers, on_done=done)
+        command = "artmap " + shlex.join(sys.argv[1:]) if sys.argv[1:] else "artmap experiment"
+        paper_of = {"ideal": PAPER["simulation"], "realistic": PAPER["real"]}
+        for prof, setups in res.aggregates.items():
+            console.print(
+                rich_table(
+                    setups,
+                    f"profile {prof}: {len(tasks) // len(profiles)} runs x 3 configurations",
+                    paper_of.get(prof),
+                )
+            )
+        out.mkdir(parents=True, exist_ok=True)
+        write_json(
+            out / "summary.json",
+            {
+                "command": command,
+                "aggregates": {p: summary_dict(d) for p, d in res.aggregates.items()},
+                "by_world": {p: {w: summary_dict(d) for w, d in wd.items()} for p, wd in res.by_world.items()},
+                "runs": [
+                    {"run": r.task.label, "frames": r.frames, "seconds": round(r.seconds, 1),
+                     **{s: ev.to_dict(details=False) for s, ev in r.evaluations.items()}}
+                    for r in res.results
+                ],
+                "paper": PAPER,
+            },
+        )  # fmt: skip
+        atomic_write_text(out / "report.md", experiment_markdown(res, command))
+        bar_chart_png(
+            out / "found.png",
+            res.aggregates,
+            {p: paper_of[p] for p in res.aggregates if p in paper_of},
+        )
+        write_run_files(
+            out,
+            cfg,
+            {"command": command, "runs": len(tasks), "seconds": round(time.perf_counter() - t0, 1)},
+        )
+        console.print(f"saved to {out} (report.md, summary.json, found.png, one folder per run)")

@@ -1,0 +1,103 @@
+"""Which topics and frames of a recording to use, and how to match them (pydantic)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from artmap.io.recording.errors import RecordingError
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class TopicsConfig(_Model):
+    """Topic names; ``None`` means auto-detect by message type (see ``docs/recordings.md``)."""
+
+    rgb: str | None = Field(None, description="sensor_msgs/Image or CompressedImage (colour)")
+    depth: str | None = Field(None, description="sensor_msgs/Image 16UC1/32FC1 aligned to rgb")
+    camera_info: str | None = Field(None, description="sensor_msgs/CameraInfo of the camera")
+    lidar: str | None = Field(None, description="sensor_msgs/PointCloud2")
+    instance_ids: str | None = Field(
+        None, description="sensor_msgs/Image mono8/16UC1 instance ids (simulated/labelled data)"
+    )
+    instance_classes: str | None = Field(
+        None, description="std_msgs/String JSON {id: class} for the instance ids"
+    )
+    tf: str = "/tf"
+    tf_static: str = "/tf_static"
+    use_depth: bool = True
+    use_lidar: bool = True
+
+
+class FramesConfig(_Model):
+    """TF frame names; ``None`` means the ``header.frame_id`` of the messages."""
+
+    map: str = "map"
+    base: str | None = Field(
+        "base_link", description="robot base for the view angle; skipped when not in the tree"
+    )
+    camera: str | None = None
+    lidar: str | None = None
+
+
+class SyncConfig(_Model):
+    """Matching tolerances [s]."""
+
+    depth_tolerance_s: float = Field(0.02, ge=0.0, description="|t_depth - t_image| at most")
+    lidar_tolerance_s: float = Field(0.06, ge=0.0, description="|t_lidar - t_image| at most")
+    tf_extrapolation_s: float = Field(
+        0.05, ge=0.0, description="TF lookups may pass the buffered span by this much"
+    )
+    lookahead_s: float = Field(
+        1.0, ge=0.0, description="wait this long (recording time) for late partners and TF"
+    )
+    motion_compensation: bool = Field(
+        True, description="use T_camera(t_image)_lidar(t_scan) through the map frame"
+    )
+
+
+class RecordingConfig(_Model):
+    """Everything :func:`artmap.io.recording.map_recording` needs to know about a recording."""
+
+    topics: TopicsConfig = Field(default_factory=TopicsConfig)
+    frames: FramesConfig = Field(default_factory=FramesConfig)
+    sync: SyncConfig = Field(default_factory=SyncConfig)
+    depth_scale: float = Field(0.001, gt=0.0, description="metres per unit of 16UC1 depth")
+    checkpoint_every_s: float = Field(30.0, gt=0.0, description="wall-clock checkpoint period")
+    markers_every_s: float = Field(
+        0.5, gt=0.0, description="recording-time period of the MarkerArray output"
+    )
+
+
+def recording_config_from_dict(
+    data: dict[str, Any] | None, source: str = "<dict>"
+) -> RecordingConfig:
+    """Validate plain data; raises :class:`RecordingError` naming the bad field."""
+    try:
+        return RecordingConfig.model_validate(data or {})
+    except ValidationError as exc:
+        parts = [
+            f"{'.'.join(str(p) for p in e['loc']) or '<root>'}: {e['msg']}" for e in exc.errors()
+        ]
+        raise RecordingError(f"invalid recording config {source}: " + "; ".join(parts)) from None
+
+
+def load_recording_config(path: str | Path) -> RecordingConfig:
+    """Load a recording config YAML (a ``recording:`` key at the top is accepted too)."""
+    p = Path(path)
+    try:
+        data = yaml.safe_load(p.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise RecordingError(f"cannot read recording config {p}: {exc.strerror or exc}") from None
+    except yaml.YAMLError as exc:
+        raise RecordingError(f"recording config {p} is not valid YAML: {exc}") from None
+    if isinstance(data, dict) and set(data) == {"recording"}:
+        data = data["recording"]
+    if data is not None and not isinstance(data, dict):
+        raise RecordingError(f"recording config {p}: the top level must be a mapping")
+    return recording_config_from_dict(data, str(p))

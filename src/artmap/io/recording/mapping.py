@@ -1,0 +1,395 @@
+"""Map a recording: topics resolved, messages matched, frames mapped, map and markers written.
+
+:func:`map_recording` is the engine of ``artmap map``. It never loses work:
+the map is checkpointed periodically, and when the recording turns out to be
+truncated or corrupt part-way through, everything mapped before that point is
+saved before the :class:`RecordingError` is raised.
+"""
+
+from __future__ import annotations
+
+import bisect
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from artmap.core.types import Artifact, CameraIntrinsics
+from artmap.io.recording.assemble import FrameBuilder, FrameParts, SkipFrame, StreamMatcher
+from artmap.io.recording.config import RecordingConfig, TopicsConfig
+from artmap.io.recording.errors import RecordingError
+from artmap.io.recording.markers import artifact_markers, marker_values
+from artmap.io.recording.messages import header_stamp
+from artmap.io.recording.readers import (
+    CorruptRecordingError,
+    RecordingReader,
+    TopicInfo,
+    open_recording,
+)
+from artmap.io.recording.tf import TfBuffer
+
+log = logging.getLogger(__name__)
+
+IMAGE = "sensor_msgs/msg/Image"
+COMPRESSED = "sensor_msgs/msg/CompressedImage"
+CAMERA_INFO = "sensor_msgs/msg/CameraInfo"
+POINTCLOUD2 = "sensor_msgs/msg/PointCloud2"
+TF_MESSAGE = "tf2_msgs/msg/TFMessage"
+STRING = "std_msgs/msg/String"
+MARKER_ARRAY = "visualization_msgs/msg/MarkerArray"
+
+_EXPECTED = {
+    "rgb": (IMAGE, COMPRESSED),
+    "depth": (IMAGE,),
+    "camera_info": (CAMERA_INFO,),
+    "lidar": (POINTCLOUD2,),
+    "instance_ids": (IMAGE,),
+    "instance_classes": (STRING,),
+}
+
+
+def describe_topics(topics: dict[str, TopicInfo]) -> str:
+    """One line per topic: name, type, message count."""
+    if not topics:
+        return "  (no topics)"
+    width = max(len(t) for t in topics)
+    return "\n".join(f"  {t.name:<{width}}  {t.msgtype}  ({t.count} msgs)" for t in topics.values())
+
+
+def _score(name: str, good: tuple[str, ...], bad: tuple[str, ...] = ()) -> int:
+    n = name.lower()
+    return sum(2 for g in good if g in n) - sum(5 for b in bad if b in n)
+
+
+def resolve_topics(
+    topics: dict[str, TopicInfo], cfg: TopicsConfig, *, want_ids: bool, source: str = "recording"
+) -> TopicsConfig:
+    """Fill the topics left None by message type and name; check the given ones.
+
+    Raises:
+        RecordingError: for a configured topic the recording lacks (or of the
+            wrong type), or when it has no image to segment or no depth/lidar;
+            the message lists the recording's topics and types.
+    """
+    listing = describe_topics(topics)
+    chosen: dict[str, Any] = cfg.model_dump()
+    for role, types in _EXPECTED.items():
+        name = chosen[role]
+        if name is None:
+            continue
+        if name not in topics:
+            raise RecordingError(f"{source} has no topic {name!r} ({role}); it holds:\n{listing}")
+        if topics[name].msgtype not in types:
+            raise RecordingError(
+                f"{source}: topic {name!r} ({role}) is {topics[name].msgtype}, expected "
+                f"{' or '.join(types)}; it holds:\n{listing}"
+            )
+
+    def pick(
+        types: tuple[str, ...], good: tuple[str, ...], bad: tuple[str, ...] = ()
+    ) -> str | None:
+        taken = {v for v in chosen.values() if isinstance(v, str)}
+        cands = [t for t in topics.values() if t.msgtype in types and t.name not in taken]
+        cands = [t for t in cands if _score(t.name, (), bad) == 0] if bad else cands
+        if not cands:
+            return None
+        return max(cands, key=lambda t: (_score(t.name, good), t.count)).name
+
+    ids_words = ("instance", "label", "segment", "ids")
+    if chosen["instance_ids"] is None and want_ids:
+        chosen["instance_ids"] = pick((IMAGE,), ids_words, ("depth",))
+        if chosen["instance_ids"] and not any(w in chosen["instance_ids"] for w in ids_words):
+            chosen["instance_ids"] = None
+    if chosen["depth"] is None and cfg.use_depth:
+        chosen["depth"] = pick((IMAGE,), ("depth", "aligned"), ids_words)
+        if chosen["depth"] and "depth" not in chosen["depth"].lower():
+            chosen["depth"] = None
+    if chosen["rgb"] is None:
+        chosen["rgb"] = pick(
+            (IMAGE,), ("color", "rgb", "image_raw", "rect"), ("depth", *ids_words)
+        ) or pick((COMPRESSED,), ("color", "rgb", "image"), ("depth",))
+    if chosen["lidar"] is None and cfg.use_lidar:
+        chosen["lidar"] = pick((POINTCLOUD2,), ("points", "lidar", "velodyne", "cloud"))
+    if chosen["camera_info"] is None:
+        anchor = chosen["instance_ids"] if want_ids else chosen["rgb"]
+        ns = anchor.rsplit("/", 1)[0] if anchor else ""
+        chosen["camera_info"] = pick((CAMERA_INFO,), (ns, "color", "rgb") if ns else ("color",))
+    if chosen["instance_classes"] is None and chosen["instance_ids"]:
+        chosen["instance_classes"] = pick((STRING,), ("classes", "labels"))
+    if not cfg.use_depth:
+        chosen["depth"] = None
+    if not cfg.use_lidar:
+        chosen["lidar"] = None
+
+    if want_ids and not chosen["instance_ids"]:
+        raise RecordingError(
+            f"{source} has no instance-id image topic (sensor_msgs/Image named like "
+            f"*instance*/*label*) for the instance-ids segmenter; it holds:\n{listing}"
+        )
+    if not want_ids and not chosen["rgb"]:
+        raise RecordingError(
+            f"{source} has no colour image topic (sensor_msgs/Image or CompressedImage) "
+            f"to segment; it holds:\n{listing}"
+        )
+    if not chosen["depth"] and not chosen["lidar"]:
+        raise RecordingError(
+            f"{source} has no depth image (sensor_msgs/Image named *depth*) and no lidar "
+            f"(sensor_msgs/PointCloud2) topic; it holds:\n{listing}"
+        )
+    return TopicsConfig.model_validate(chosen)
+
+
+@dataclass
+class Progress:
+    """Where a mapping run stands (handed to the progress callback)."""
+
+    images: int = 0
+    total_images: int = 0
+    processed: int = 0
+    skipped: dict[str, int] = field(default_factory=dict)
+    notes: dict[str, int] = field(default_factory=dict)
+    artifacts: int = 0
+
+    @property
+    def skipped_total(self) -> int:
+        return sum(self.skipped.values())
+
+
+@dataclass
+class MapResult:
+    """The outcome of :func:`map_recording`."""
+
+    topics: TopicsConfig
+    progress: Progress
+    artifacts: list[Artifact]
+    map_path: Path
+    markers_path: Path | None
+    stats: dict[str, Any]
+    wall_s: float
+
+
+class _MarkerOutput:
+    def __init__(self, path: Path | None, frame_id: str) -> None:
+        self.path = path
+        self.frame_id = frame_id
+        self._writer: Any = None
+        self._last: int | None = None
+        if path is not None:
+            from artmap.io.recording.writer import RecordingWriter
+
+            self._writer = RecordingWriter(path, overwrite=True).__enter__()
+
+    def write(self, stamp: int, stable: list[Artifact], temporary: list[Artifact]) -> None:
+        if self._writer is None:
+            return
+        if self._last is not None and stamp < self._last:
+            stamp = self._last  # keep the output's time monotonic
+        self._last = stamp
+        specs = artifact_markers(stable, temporary)
+        values = {"markers": [marker_values(s, self.frame_id, stamp) for s in specs]}
+        self._writer.write("/artmap/markers", MARKER_ARRAY, stamp, values)
+
+    def due(self, stamp: int, every_ns: int) -> bool:
+        return self._writer is not None and (self._last is None or stamp - self._last >= every_ns)
+
+    def close(self) -> None:
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
+
+
+def map_recording(
+    path: str | Path,
+    *,
+    mapper: Any,
+    segmenter: Any,
+    recording: RecordingConfig | None = None,
+    out_map: str | Path,
+    markers: str | Path | None = None,
+    intrinsics: CameraIntrinsics | None = None,
+    progress: Callable[[Progress], None] | None = None,
+    max_frames: int | None = None,
+) -> MapResult:
+    """Map a ROS 1 / ROS 2 / MCAP recording.
+
+    Args:
+        path: the recording (``.bag``, ROS 2 bag folder or ``.db3``, ``.mcap``).
+        mapper: an :class:`artmap.mapper.Mapper` (its config decides the sensors).
+        segmenter: any segmenter; the ``instance-ids`` one reads the recording's
+            instance-id topic instead of the colour image.
+        recording: topics / frames / tolerances (auto-detection by default).
+        out_map: the artifacts YAML (written atomically, checkpointed).
+        markers: where to write the MarkerArray output (``.mcap`` or ``.bag``), or None.
+        intrinsics: used when the recording has no CameraInfo.
+        progress: called after every image with the run's :class:`Progress`.
+        max_frames: stop after this many images.
+
+    Raises:
+        RecordingError: missing topics (listing what the recording holds), an
+            unreadable recording, or one that breaks off part-way (the map up to
+            that point is saved to ``out_map`` first).
+    """
+    t0 = time.perf_counter()
+    cfg = recording or RecordingConfig()
+    out_map = Path(out_map)
+    want_ids = hasattr(segmenter, "update_labels")
+    reader = open_recording(path)
+    try:
+        topics = reader.topics()
+        resolved = resolve_topics(topics, cfg.topics, want_ids=want_ids, source=f"recording {path}")
+        if resolved.camera_info is None and intrinsics is None:
+            raise RecordingError(
+                f"recording {path} has no sensor_msgs/CameraInfo topic; give the intrinsics "
+                f"in the recording config; it holds:\n{describe_topics(topics)}"
+            )
+        return _run(
+            reader, topics, resolved, cfg, mapper, segmenter, want_ids, out_map,
+            Path(markers) if markers is not None else None, intrinsics, progress, max_frames, t0,
+        )  # fmt: skip
+    finally:
+        reader.close()
+
+
+def _run(
+    reader: RecordingReader,
+    topics: dict[str, TopicInfo],
+    resolved: TopicsConfig,
+    cfg: RecordingConfig,
+    mapper: Any,
+    segmenter: Any,
+    want_ids: bool,
+    out_map: Path,
+    markers_path: Path | None,
+    intrinsics: CameraIntrinsics | None,
+    progress_cb: Callable[[Progress], None] | None,
+    max_frames: int | None,
+    t0: float,
+) -> MapResult:
+    tf = TfBuffer(max_extrapolation_s=cfg.sync.tf_extrapolation_s)
+    builder = FrameBuilder(cfg, tf, intrinsics)
+    anchor_topic = resolved.instance_ids if want_ids else resolved.rgb
+    assert anchor_topic is not None
+    roles = {}
+    tolerances = {}
+    if resolved.depth:
+        roles[resolved.depth] = "depth"
+        tolerances["depth"] = int(cfg.sync.depth_tolerance_s * 1e9)
+    if resolved.lidar:
+        roles[resolved.lidar] = "lidar"
+        tolerances["lidar"] = int(cfg.sync.lidar_tolerance_s * 1e9)
+    matcher = StreamMatcher(tolerances, int(cfg.sync.lookahead_s * 1e9))
+    prog = Progress(total_images=topics[anchor_topic].count)
+    if max_frames is not None:
+        prog.total_images = min(prog.total_images, max_frames)
+    out = _MarkerOutput(markers_path, cfg.frames.map)
+    every_ns = int(cfg.markers_every_s * 1e9)
+    state: dict[str, Any] = {"camera_info": None, "last_stamp": 0}
+
+    labels: list[tuple[int, str]] = []
+
+    def apply_labels(stamp: int) -> None:
+        i = bisect.bisect_right([t for t, _ in labels], stamp) - 1
+        data = labels[max(i, 0)][1] if labels else None
+        if data is not None and data is not state.get("labels"):
+            segmenter.update_labels(data)
+            state["labels"] = data
+        if i > 0:
+            del labels[:i]  # anchors come in time order: older labels are done
+
+    def handle(stamp: int, anchor: Any, partners: dict[str, Any]) -> None:
+        if want_ids:
+            apply_labels(stamp)
+        parts = FrameParts(
+            stamp=stamp,
+            anchor=anchor,
+            anchor_is_ids=want_ids,
+            depth=partners.get("depth"),
+            lidar=partners.get("lidar"),
+            camera_info=state["camera_info"],
+        )
+        try:
+            inputs = builder.build(parts)
+        except SkipFrame as skip:
+            mapper.stats.skip(skip.reason)
+            prog.skipped[skip.reason] = prog.skipped.get(skip.reason, 0) + 1
+        else:
+            for note in inputs.notes:
+                prog.notes[note] = prog.notes.get(note, 0) + 1
+            detections = segmenter.segment(inputs.segmenter_input)
+            mapper.process(inputs.frame, detections, on_error="skip")
+            prog.processed += 1
+        state["last_stamp"] = stamp
+        stable = mapper.stable_artifacts()
+        prog.artifacts = len(stable)
+        if out.due(stamp, every_ns):
+            out.write(stamp, stable, mapper.temporary_artifacts())
+        mapper.checkpoint(out_map, cfg.checkpoint_every_s)
+        if progress_cb is not None:
+            progress_cb(prog)
+
+    def finish() -> list[Artifact]:
+        artifacts = mapper.finalize()
+        mapper.save(out_map)
+        out.write(max(state["last_stamp"], 0), artifacts, [])
+        out.close()
+        return artifacts
+
+    try:
+        if cfg.topics.tf_static in topics:  # static TF first: it is often recorded late
+            for rm in reader.messages([cfg.topics.tf_static]):
+                tf.add_tf_message(rm.msg, static=True)
+        wanted = [t for t in (anchor_topic, resolved.depth, resolved.lidar, resolved.camera_info,
+                              resolved.instance_classes, cfg.topics.tf) if t and t in topics]  # fmt: skip
+        stop = False
+        for rm in reader.messages(wanted):
+            topic = rm.topic
+            if topic == cfg.topics.tf:
+                try:
+                    tf.add_tf_message(rm.msg)
+                except RecordingError:  # e.g. a NaN quaternion: drop it, count it
+                    prog.notes["invalid TF message dropped"] = (
+                        prog.notes.get("invalid TF message dropped", 0) + 1
+                    )
+            elif topic == resolved.camera_info:
+                state["camera_info"] = rm.msg
+            elif topic == resolved.instance_classes:  # no header: keyed by log time
+                labels.append((rm.log_time, rm.msg.data))
+            elif topic == anchor_topic:
+                if max_frames is not None and prog.images >= max_frames:
+                    stop = True
+                else:
+                    prog.images += 1
+                    matcher.add_anchor(header_stamp(rm.msg), rm.msg, rm.log_time)
+            elif topic in roles:
+                matcher.add(roles[topic], header_stamp(rm.msg), rm.msg)
+            for ready in matcher.ready(rm.log_time):
+                handle(*ready)
+            if stop and not matcher._pending:
+                break
+        for ready in matcher.flush():
+            handle(*ready)
+    except CorruptRecordingError as exc:
+        for ready in matcher.flush():  # what was fully read before the damage
+            handle(*ready)
+        artifacts = finish()
+        raise RecordingError(
+            f"{exc}\nmapped {prog.processed} frames before that; the map "
+            f"({len(artifacts)} artifacts) was saved to {out_map}"
+        ) from exc
+    except BaseException:
+        try:
+            finish()
+        finally:
+            raise
+    artifacts = finish()
+    return MapResult(
+        topics=resolved,
+        progress=prog,
+        artifacts=artifacts,
+        map_path=out_map,
+        markers_path=markers_path,
+        stats=dict(mapper.stats.__dict__),
+        wall_s=time.perf_counter() - t0,
+    )

@@ -1,0 +1,232 @@
+"""The ROS-independent core of a live node: frames in, artifacts and markers out.
+
+A node's callbacks hand synchronised messages to :meth:`LiveMapper.submit`,
+which never blocks: the newest frame waits in a one-slot mailbox (an older
+waiting one is dropped and counted) for the worker thread that decodes,
+segments and maps it. The core's stabilizer runs in its own thread
+(``manager.stabilizer: thread``). Checkpoints are written from the worker;
+:meth:`LiveMapper.shutdown` finalizes and saves the map.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from artmap.config import ArtmapConfig, config_from_dict, config_to_dict, load_config
+from artmap.core.types import Artifact
+from artmap.io.recording.assemble import FrameBuilder, FrameParts, SkipFrame
+from artmap.io.recording.config import RecordingConfig
+from artmap.io.recording.markers import MarkerSpec, artifact_markers
+from artmap.io.recording.tf import TfBuffer
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class NodeParams:
+    """The node's parameters (ROS private parameters of the same names; see docs/ros.md)."""
+
+    image_topic: str = "/camera/color/image_raw"
+    depth_topic: str = "/camera/aligned_depth_to_color/image_raw"
+    camera_info_topic: str = "/camera/color/camera_info"
+    lidar_topic: str = ""
+    ids_topic: str = ""
+    labels_topic: str = ""
+    map_frame: str = "map"
+    base_frame: str = "base_link"
+    camera_frame: str = ""
+    lidar_frame: str = ""
+    sync_slop_s: float = 0.05
+    queue_size: int = 10
+    segmenter: str = "onnx"
+    model: str = ""
+    names: str = ""
+    classes: list[str] | None = None
+    conf: float = 0.25
+    iou: float = 0.45
+    providers: str = ""
+    config: str = ""
+    sensors: str = ""
+    output: str = "artifacts.yaml"
+    checkpoint_every_s: float = 30.0
+    markers_rate_hz: float = 2.0
+    depth_scale: float = 0.001
+    motion_compensation: bool = True
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def from_mapping(cls, values: dict[str, Any]) -> NodeParams:
+        """Parameters from a dict (unknown keys are kept in ``extra``)."""
+        known = {f for f in cls.__dataclass_fields__ if f != "extra"}
+        p = cls(**{k: v for k, v in values.items() if k in known})
+        p.extra = {k: v for k, v in values.items() if k not in known}
+        if isinstance(p.classes, str):
+            p.classes = [c.strip() for c in p.classes.split(",") if c.strip()] or None
+        return p
+
+    def artmap_config(self) -> ArtmapConfig:
+        cfg = load_config(self.config) if self.config else ArtmapConfig()
+        data = config_to_dict(cfg)
+        if self.sensors:
+            data["sensors"] = self.sensors
+        if self.classes is not None:
+            data["classes"] = list(self.classes)
+        return config_from_dict(data, self.config or "<node params>")
+
+    def recording_config(self) -> RecordingConfig:
+        return RecordingConfig.model_validate(
+            {
+                "frames": {
+                    "map": self.map_frame,
+                    "base": self.base_frame or None,
+                    "camera": self.camera_frame or None,
+                    "lidar": self.lidar_frame or None,
+                },
+                "sync": {"motion_compensation": self.motion_compensation},
+                "depth_scale": self.depth_scale,
+                "checkpoint_every_s": self.checkpoint_every_s,
+            }
+        )
+
+    def build_segmenter(self) -> Any:
+        from artmap.perception import build_segmenter
+
+        if self.segmenter.strip().lower() == "instance-ids":
+            import artmap.io.recording.instance_ids  # noqa: F401 - registers the backend
+
+            return build_segmenter("instance-ids", names=self.names or None)
+        return build_segmenter(
+            self.segmenter,
+            model=self.model or None,
+            names=self.names or None,
+            conf=self.conf,
+            iou=self.iou,
+            providers=[p for p in self.providers.split(",") if p] or None,
+        )
+
+
+class LiveMapper:
+    """Mapper + segmenter + TF for a live node; thread-safe, callbacks never block.
+
+    Args:
+        params: the node parameters; segmenter: overrides ``params.segmenter``.
+    """
+
+    def __init__(self, params: NodeParams, segmenter: Any | None = None) -> None:
+        from artmap.mapper import Mapper
+
+        self.params = params
+        self.tf = TfBuffer(max_extrapolation_s=0.05, cache_s=30.0)
+        self.recording = params.recording_config()
+        self.builder = FrameBuilder(self.recording, self.tf)
+        self.segmenter = segmenter if segmenter is not None else params.build_segmenter()
+        self.wants_ids = hasattr(self.segmenter, "update_labels")
+        self.mapper = Mapper(params.artmap_config(), frame_id=params.map_frame)
+        self.output = Path(params.output).expanduser()
+        self.camera_info: Any = None
+        self.frames_dropped = 0
+        self.skipped: dict[str, int] = {}
+        self.processed = 0
+        self._slot: FrameParts | None = None
+        self._cond = threading.Condition()
+        self._lock = threading.Lock()  # guards the mapper between worker and class changes
+        self._stop = False
+        self._saved: Path | None = None
+        self._worker = threading.Thread(target=self._run, name="artmap-live", daemon=True)
+        self._worker.start()
+
+    # ------------------------------------------------------------------ inputs
+    def add_tf(self, msg: Any, static: bool = False) -> None:
+        try:
+            self.tf.add_tf_message(msg, static=static)
+        except Exception as exc:  # a bad transform must not kill the callback thread
+            log.warning("dropping TF message: %s", exc)
+
+    def set_camera_info(self, msg: Any) -> None:
+        self.camera_info = msg
+
+    def set_labels(self, text: str) -> None:
+        if self.wants_ids:
+            self.segmenter.update_labels(text)
+
+    def submit(self, anchor: Any, depth: Any = None, lidar: Any = None) -> None:
+        """Queue one synchronised set (non-blocking; an unprocessed older set is dropped)."""
+        from artmap.io.recording.messages import header_stamp
+
+        parts = FrameParts(
+            stamp=header_stamp(anchor),
+            anchor=anchor,
+            anchor_is_ids=self.wants_ids,
+            depth=depth,
+            lidar=lidar,
+            camera_info=self.camera_info,
+        )
+        with self._cond:
+            if self._slot is not None:
+                self.frames_dropped += 1
+            self._slot = parts
+            self._cond.notify()
+
+    def set_classes(self, classes: Iterable[str] | None) -> None:
+        """Change the mapped classes at run time (None or empty: all)."""
+        wanted = None if classes is None else [c for c in classes if c]
+        self.mapper.set_classes(wanted or None)
+
+    # ------------------------------------------------------------------ outputs
+    def markers(self) -> list[MarkerSpec]:
+        return artifact_markers(self.mapper.stable_artifacts(), self.mapper.temporary_artifacts())
+
+    def stable_artifacts(self) -> list[Artifact]:
+        return self.mapper.stable_artifacts()
+
+    def save(self) -> Path:
+        with self._lock:
+            return self.mapper.save(self.output)
+
+    # ------------------------------------------------------------------ worker
+    def _run(self) -> None:
+        while True:
+            with self._cond:
+                while self._slot is None and not self._stop:
+                    self._cond.wait(0.5)
+                if self._stop and self._slot is None:
+                    return
+                parts, self._slot = self._slot, None
+            try:
+                self._process(parts)
+            except Exception:  # keep the node alive; the traceback goes to the log
+                log.exception("frame at %s failed", parts.stamp if parts else "?")
+
+    def _process(self, parts: FrameParts | None) -> None:
+        if parts is None:
+            return
+        try:
+            inputs = self.builder.build(parts)
+        except SkipFrame as skip:
+            self.skipped[skip.reason] = self.skipped.get(skip.reason, 0) + 1
+            self.mapper.stats.skip(skip.reason)
+            return
+        detections = self.segmenter.segment(inputs.segmenter_input)
+        with self._lock:
+            self.mapper.process(inputs.frame, detections, on_error="skip")
+            self.processed += 1
+            if self._saved is None:
+                self.mapper.checkpoint(self.output, self.params.checkpoint_every_s)
+
+    def shutdown(self) -> Path:
+        """Stop the worker (after the frame in progress), finalize and save the map."""
+        with self._cond:
+            self._stop = True
+            self._slot = None
+            self._cond.notify()
+        self._worker.join(timeout=30.0)
+        with self._lock:
+            if self._saved is None:
+                self.mapper.finalize()
+                self._saved = self.mapper.save(self.output)
+        return self._saved

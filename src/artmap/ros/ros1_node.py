@@ -1,0 +1,121 @@
+"""The ROS 1 ``artmap`` node (rospy): ``python -m artmap.ros.ros1_node _param:=value ...``.
+
+Subscribes (message_filters approximate time sync) to the segmentation image
+(``~image_topic``, or ``~ids_topic`` with the ``instance-ids`` segmenter), the
+aligned depth (``~depth_topic``) and the lidar (``~lidar_topic``), plus
+``~camera_info_topic``, ``/tf`` and ``/tf_static``. Publishes
+``~markers`` (visualization_msgs/MarkerArray: stable and temporary artifacts)
+at ``~markers_rate_hz``. ``~set_classes`` (std_msgs/String, comma-separated,
+empty = all) and the ``~reload_classes`` service (std_srvs/Trigger, reads the
+``~classes`` parameter) change the class filter at run time; ``~save``
+(std_srvs/Trigger) writes the map now. Checkpoints every
+``~checkpoint_every_s``; the map is saved to ``~output`` on shutdown
+(SIGINT/SIGTERM). Parameters: docs/ros.md.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+from dataclasses import fields
+from typing import Any
+
+from artmap.ros._env import import_rospy
+from artmap.ros.live import LiveMapper, NodeParams
+
+
+def read_params(rospy: Any) -> NodeParams:
+    values = {}
+    for f in fields(NodeParams):
+        if f.name != "extra" and rospy.has_param("~" + f.name):
+            values[f.name] = rospy.get_param("~" + f.name)
+    return NodeParams.from_mapping(values)
+
+
+def main(argv: list[str] | None = None) -> int:
+    rospy = import_rospy()
+    import message_filters
+    from sensor_msgs.msg import CameraInfo, Image, PointCloud2
+    from std_msgs.msg import String
+    from std_srvs.srv import Trigger, TriggerResponse
+    from tf2_msgs.msg import TFMessage
+    from visualization_msgs.msg import MarkerArray
+
+    from artmap.ros.ros1 import marker_array
+
+    rospy.init_node("artmap", argv=argv)
+    params = read_params(rospy)
+    live = LiveMapper(params)
+
+    rospy.Subscriber("/tf", TFMessage, lambda m: live.add_tf(m), queue_size=100)
+    rospy.Subscriber("/tf_static", TFMessage, lambda m: live.add_tf(m, static=True), queue_size=100)
+    rospy.Subscriber(params.camera_info_topic, CameraInfo, live.set_camera_info, queue_size=1)
+    if params.labels_topic:
+        rospy.Subscriber(params.labels_topic, String, lambda m: live.set_labels(m.data))
+
+    anchor = params.ids_topic if live.wants_ids else params.image_topic
+    subs = [message_filters.Subscriber(anchor, Image)]
+    roles = ["anchor"]
+    if params.depth_topic:
+        subs.append(message_filters.Subscriber(params.depth_topic, Image))
+        roles.append("depth")
+    if params.lidar_topic:
+        subs.append(message_filters.Subscriber(params.lidar_topic, PointCloud2))
+        roles.append("lidar")
+
+    def on_sync(*msgs: Any) -> None:
+        got = dict(zip(roles, msgs, strict=True))
+        live.submit(got["anchor"], got.get("depth"), got.get("lidar"))
+
+    if len(subs) == 1:
+        subs[0].registerCallback(on_sync)
+    else:
+        sync = message_filters.ApproximateTimeSynchronizer(
+            subs, queue_size=params.queue_size, slop=params.sync_slop_s
+        )
+        sync.registerCallback(on_sync)
+
+    pub = rospy.Publisher("~markers", MarkerArray, queue_size=1, latch=True)
+
+    def publish(_event: Any = None) -> None:
+        pub.publish(marker_array(live.markers(), params.map_frame, rospy.Time.now().to_nsec()))
+
+    rospy.Timer(rospy.Duration(1.0 / max(params.markers_rate_hz, 0.01)), publish)
+
+    def on_classes(msg: Any) -> None:
+        names = [c.strip() for c in msg.data.split(",") if c.strip()]
+        live.set_classes(names or None)
+        rospy.loginfo("artmap: classes set to %s", names or "all")
+
+    rospy.Subscriber("~set_classes", String, on_classes)
+
+    def reload_classes(_req: Any) -> Any:
+        value = rospy.get_param("~classes", None)
+        if isinstance(value, str):
+            value = [c.strip() for c in value.split(",") if c.strip()]
+        live.set_classes(value or None)
+        return TriggerResponse(success=True, message=f"classes: {value or 'all'}")
+
+    def save(_req: Any) -> Any:
+        return TriggerResponse(success=True, message=str(live.save()))
+
+    rospy.Service("~reload_classes", Trigger, reload_classes)
+    rospy.Service("~save", Trigger, save)
+
+    def on_shutdown() -> None:
+        path = live.shutdown()
+        with contextlib.suppress(Exception):  # the final map, if the publisher still works
+            publish()
+        rospy.loginfo(
+            "artmap: %d frames mapped, %d dropped, skipped %s; map saved to %s",
+            live.processed, live.frames_dropped, live.skipped, path,
+        )  # fmt: skip
+
+    rospy.on_shutdown(on_shutdown)
+    rospy.loginfo("artmap: mapping %s into %s", anchor, params.output)
+    rospy.spin()
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main(sys.argv))
