@@ -1,10 +1,22 @@
 """Compiled kernels (numba) for the steps numpy cannot vectorize well.
 
-The voxel-grid filter (numpy would need a sort or several scattered
-bincounts) and the radius-neighbour count (a spatial hash with an early exit
-per point, which numpy would express as an O(N^2) distance matrix or a Python
-loop). Compiled with ``cache=True`` so the JIT cost is paid once
-per installation, not per run.
+* the radius-neighbour count (a uniform grid with an early exit per point,
+  which numpy would express as an O(N^2) distance matrix or a Python loop);
+* the voxel-grid filter (numpy would need a sort or several scattered bincounts);
+* the nearest-dominant-cluster selection (a histogram walk);
+* the fused per-mask camera path (:func:`camera_cloud_stats`): mask and depth
+  images in, centroid statistics out, without full-image index arrays or
+  per-step copies;
+* the one-pass scan projection (:func:`project_scan`) and the per-mask lidar
+  selection (:func:`lidar_mask_select`, :func:`radius_filter_stats`).
+
+Large temporaries of the camera path live in caller-provided work buffers
+(see ``artmap.core.estimation``): allocating and freeing a few megabytes per
+call makes the C allocator hand the pages back to the OS and fault them in
+again on the next call, which costs more than the computation itself.
+
+All kernels are single threaded, release the GIL and are compiled with
+``cache=True`` so the JIT cost is paid once per installation, not per run.
 """
 
 from __future__ import annotations
@@ -14,28 +26,60 @@ import math
 import numpy as np
 from numba import njit
 
+# --------------------------------------------------------------------------- radius neighbours
+
 
 @njit(cache=True, nogil=True)
-def _radius_neighbor_counts_sorted(
-    points: np.ndarray, radius: float, cap: int
-) -> np.ndarray:
+def _min_max(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-axis min and max of (N >= 1, 3) points (a loop: faster than strided column reductions)."""
+    lo = np.empty(3)
+    hi = np.empty(3)
+    for k in range(3):
+        lo[k] = points[0, k]
+        hi[k] = points[0, k]
+    for i in range(1, points.shape[0]):
+        for k in range(3):
+            p = points[i, k]
+            if p < lo[k]:
+                lo[k] = p
+            if p > hi[k]:
+                hi[k] = p
+    return lo, hi
+
+
+@njit(cache=True, nogil=True)
+def _ring_offsets(dy: int, dz: int) -> np.ndarray:
+    """Key offsets of the 124 cells around a cell (within 2 cells on each axis), nearest first.
+
+    In a (., dy, dz) row-major grid; ordered by the smallest possible distance
+    between the two cells, so the early exit at the cap comes as soon as possible.
+    """
+    offs = np.empty(124, dtype=np.int64)
+    near = np.empty(124, dtype=np.int64)
+    j = 0
+    for a in range(-2, 3):
+        for b in range(-2, 3):
+            for c in range(-2, 3):
+                if a != 0 or b != 0 or c != 0:
+                    offs[j] = (a * dy + b) * dz + c
+                    near[j] = max(abs(a) - 1, 0) ** 2 + max(abs(b) - 1, 0) ** 2
+                    near[j] += max(abs(c) - 1, 0) ** 2
+                    j += 1
+    return offs[np.argsort(near, kind="mergesort")]
+
+
+@njit(cache=True, nogil=True)
+def _radius_counts_sorted(points: np.ndarray, radius: float, cap: int, counts: np.ndarray) -> None:
     """:func:`radius_neighbor_counts` for sparse clouds: sorted cell keys + binary searches."""
     n = points.shape[0]
-    counts = np.zeros(n, dtype=np.int64)
-    if n == 0 or cap <= 0:
-        return counts
     inv = 1.0 / radius
     r2 = radius * radius
-    mins = np.empty(3)
-    for k in range(3):
-        mins[k] = points[:, k].min()
+    mins, _ = _min_max(points)
     cells = np.empty((n, 3), dtype=np.int64)
     dims = np.zeros(3, dtype=np.int64)
     for i in range(n):
         for k in range(3):
-            c = (
-                np.int64(np.floor((points[i, k] - mins[k]) * inv)) + 1
-            )  # +1: room for the -1 neighbour
+            c = np.int64(np.floor((points[i, k] - mins[k]) * inv)) + 1  # +1: room for -1
             cells[i, k] = c
             if c + 2 > dims[k]:
                 dims[k] = c + 2
@@ -68,18 +112,105 @@ def _radius_neighbor_counts_sorted(
             if count >= cap:
                 break
         counts[i] = count
-    return counts
+
+
+@njit(cache=True, nogil=True)
+def _radius_counts(
+    points: np.ndarray,
+    radius: float,
+    cap: int,
+    counts: np.ndarray,
+    start: np.ndarray,
+    key: np.ndarray,
+    order: np.ndarray,
+    sp: np.ndarray,
+) -> None:
+    """:func:`radius_neighbor_counts` into ``counts`` (N,), with work buffers.
+
+    ``key`` and ``order`` hold >= N int64, ``sp`` >= 3N float64; ``start`` is the
+    cell-offset table: when the grid has more cells than ``len(start) - 1`` or
+    than ``4 N + 65536``, sorted keys are used instead.
+    """
+    n = points.shape[0]
+    if n == 0:
+        return
+    if cap <= 0:
+        counts[:n] = 0
+        return
+    # cells of side radius / sqrt(3) (a hair less): two points in one cell are always
+    # within the radius, so a cell holding more than ``cap`` points needs no search at
+    # all; the others search the 124 cells within 2 cells, nearest first.
+    inv = 1.0 / (radius / math.sqrt(3.0) * (1.0 - 1e-9))
+    r2 = radius * radius
+    mins, maxs = _min_max(points)
+    dims = np.empty(3, dtype=np.int64)
+    for k in range(3):  # floor is monotonic: the max cell is the cell of the max
+        dims[k] = np.int64(np.floor((maxs[k] - mins[k]) * inv)) + 5  # 2 cells of padding
+    n_cells = dims[0] * dims[1] * dims[2]
+    finite = np.isfinite(mins).all() and np.isfinite(maxs).all()
+    if not finite or n_cells <= 0 or n_cells > 4 * n + 65536 or n_cells + 1 > start.shape[0]:
+        _radius_counts_sorted(points, radius, cap, counts)
+        return
+    dy, dz = dims[1], dims[2]
+    start[: n_cells + 1] = 0
+    for i in range(n):
+        cx = np.int64(np.floor((points[i, 0] - mins[0]) * inv)) + 2
+        cy = np.int64(np.floor((points[i, 1] - mins[1]) * inv)) + 2
+        cz = np.int64(np.floor((points[i, 2] - mins[2]) * inv)) + 2
+        kk = (cx * dy + cy) * dz + cz
+        key[i] = kk
+        start[kk + 1] += 1
+    for j in range(n_cells):
+        start[j + 1] += start[j]
+    # counting sort (``start`` used as the fill pointer, then shifted back)
+    for i in range(n):
+        kk = key[i]
+        j = start[kk]
+        start[kk] += 1
+        order[j] = i
+        sp[3 * j] = points[i, 0]
+        sp[3 * j + 1] = points[i, 1]
+        sp[3 * j + 2] = points[i, 2]
+    for j in range(n_cells, 0, -1):
+        start[j] = start[j - 1]
+    start[0] = 0
+    offsets = _ring_offsets(dy, dz)
+    for kk in range(n_cells):
+        a, b = start[kk], start[kk + 1]
+        own = b - a - 1  # the other points of the cell: all within the radius
+        if own >= cap:
+            for i in range(a, b):
+                counts[order[i]] = cap
+            continue
+        for i in range(a, b):
+            px, py, pz = sp[3 * i], sp[3 * i + 1], sp[3 * i + 2]
+            count = own
+            for o in range(124):
+                nk = kk + offsets[o]
+                for q in range(start[nk], start[nk + 1]):
+                    ddx = sp[3 * q] - px
+                    ddy = sp[3 * q + 1] - py
+                    ddz = sp[3 * q + 2] - pz
+                    if ddx * ddx + ddy * ddy + ddz * ddz <= r2:
+                        count += 1
+                        if count >= cap:
+                            break
+                if count >= cap:
+                    break
+            counts[order[i]] = count
 
 
 @njit(cache=True, nogil=True)
 def radius_neighbor_counts(points: np.ndarray, radius: float, cap: int) -> np.ndarray:
     """Count, for each point, the *other* points within ``radius`` (capped at ``cap``).
 
-    A uniform grid of cell size ``radius`` is built with a counting sort (cell
-    start offsets, points copied in cell order); each point visits its own cell
-    first, then the 26 around it, and stops counting at ``cap``, so the cost is
-    O(N + cells + N * cap) for the dense clouds we filter. Clouds whose grid
-    would be much larger than the point count use sorted cell keys instead.
+    A uniform grid of cell side ``radius / sqrt(3)`` is built with a counting sort
+    (cell start offsets, points copied in cell order). Two points of one cell are
+    always within the radius, so every point of a cell holding more than ``cap``
+    points is done without a distance test; the others test the points of the
+    124 cells within two cells, nearest cells first, and stop at ``cap``. The
+    cost is O(N + cells) plus O(cap) tests per point in sparse cells. Clouds whose
+    grid would be much larger than the point count use sorted cell keys instead.
 
     Args:
         points: (N, 3) float64 [m].
@@ -93,70 +224,20 @@ def radius_neighbor_counts(points: np.ndarray, radius: float, cap: int) -> np.nd
     counts = np.zeros(n, dtype=np.int64)
     if n == 0 or cap <= 0:
         return counts
-    inv = 1.0 / radius
-    r2 = radius * radius
-    mins = np.empty(3)
-    for k in range(3):
-        mins[k] = points[:, k].min()
-    cells = np.empty((n, 3), dtype=np.int64)
-    dims = np.zeros(3, dtype=np.int64)
-    for i in range(n):
-        for k in range(3):
-            c = np.int64(np.floor((points[i, k] - mins[k]) * inv)) + 1  # +1: room for -1
-            cells[i, k] = c
-            if c + 2 > dims[k]:
-                dims[k] = c + 2
-    n_cells = dims[0] * dims[1] * dims[2]
-    if n_cells > 4 * n + 65536:
-        return _radius_neighbor_counts_sorted(points, radius, cap)
-    dy, dz = dims[1], dims[2]
-    start = np.zeros(n_cells + 1, dtype=np.int64)
-    key = np.empty(n, dtype=np.int64)
-    for i in range(n):
-        kk = (cells[i, 0] * dy + cells[i, 1]) * dz + cells[i, 2]
-        key[i] = kk
-        start[kk + 1] += 1
-    for j in range(n_cells):
-        start[j + 1] += start[j]
-    fill = start[:-1].copy()
-    order = np.empty(n, dtype=np.int64)
-    sp = np.empty((n, 3))
-    for i in range(n):
-        j = fill[key[i]]
-        fill[key[i]] += 1
-        order[j] = i
-        for k in range(3):
-            sp[j, k] = points[i, k]
-    offsets = _cell_offsets(dy, dz)
-    for kk in range(n_cells):
-        a, b = start[kk], start[kk + 1]
-        for i in range(a, b):
-            px, py, pz = sp[i, 0], sp[i, 1], sp[i, 2]
-            count = 0
-            for q in range(a, b):  # own cell first: the cap is usually reached there
-                if q != i:
-                    ddx = sp[q, 0] - px
-                    ddy = sp[q, 1] - py
-                    ddz = sp[q, 2] - pz
-                    if ddx * ddx + ddy * ddy + ddz * ddz <= r2:
-                        count += 1
-                        if count >= cap:
-                            break
-            if count < cap:
-                for o in range(26):
-                    nk = kk + offsets[o]
-                    for q in range(start[nk], start[nk + 1]):
-                        ddx = sp[q, 0] - px
-                        ddy = sp[q, 1] - py
-                        ddz = sp[q, 2] - pz
-                        if ddx * ddx + ddy * ddy + ddz * ddz <= r2:
-                            count += 1
-                            if count >= cap:
-                                break
-                    if count >= cap:
-                        break
-            counts[order[i]] = count
+    _radius_counts(
+        points,
+        radius,
+        cap,
+        counts,
+        np.empty(min(4 * n + 65537, 8 * n + 1024), dtype=np.int64),
+        np.empty(n, dtype=np.int64),
+        np.empty(n, dtype=np.int64),
+        np.empty(3 * n),
+    )
     return counts
+
+
+# --------------------------------------------------------------------------- voxel grid
 
 
 @njit(cache=True, nogil=True)
@@ -175,9 +256,9 @@ def voxel_centroids(points: np.ndarray, voxel_size: float) -> np.ndarray:
     """
     n = points.shape[0]
     inv = 1.0 / voxel_size
-    origin = np.empty(3)
+    origin, _ = _min_max(points)
     for k in range(3):
-        origin[k] = points[:, k].min() - 0.5 * voxel_size
+        origin[k] -= 0.5 * voxel_size
     idx = np.empty((n, 3), dtype=np.int64)
     dims = np.ones(3, dtype=np.int64)
     for i in range(n):
@@ -309,7 +390,7 @@ def cluster_select(
     max_gap_bins: int,
     dominance: float,
 ) -> np.ndarray:
-    """Boolean selection of the nearest dominant depth cluster of (N,) positive depths."""
+    """Boolean selection of the nearest dominant depth cluster of (N >= 1,) positive depths."""
     n = depth.shape[0]
     bins = np.empty(n, dtype=np.int64)
     bmin = np.int64(2**62)
@@ -330,33 +411,19 @@ def cluster_select(
     return out
 
 
-# --------------------------------------------------------------------------- camera centroid
+# --------------------------------------------------------------------------- statistics
 
 
 @njit(cache=True, nogil=True)
-def _cell_offsets(dy: int, dz: int) -> np.ndarray:
-    """Key offsets of the 26 neighbours of a cell in a (., dy, dz) row-major grid."""
-    out = np.empty(26, dtype=np.int64)
-    j = 0
-    for a in (-1, 0, 1):
-        for b in (-1, 0, 1):
-            for c in (-1, 0, 1):
-                if a != 0 or b != 0 or c != 0:
-                    out[j] = (a * dy + b) * dz + c
-                    j += 1
-    return out
-
-
-@njit(cache=True, nogil=True)
-def _stats(points: np.ndarray, keep: np.ndarray, out: np.ndarray) -> None:
-    """out[1] = kept count, out[2:5] = sum, out[5:8] = min, out[8:11] = max of kept points."""
+def _stats(points: np.ndarray, counts: np.ndarray, cap: int, out: np.ndarray) -> None:
+    """Over the points with ``counts >= cap``: out[1] = how many, out[2:5] sum, [5:8] min, [8:11] max."""
     m = 0
     for k in range(3):
         out[2 + k] = 0.0
         out[5 + k] = np.inf
         out[8 + k] = -np.inf
     for i in range(points.shape[0]):
-        if keep[i]:
+        if counts[i] >= cap:
             m += 1
             for k in range(3):
                 p = points[i, k]
@@ -368,134 +435,17 @@ def _stats(points: np.ndarray, keep: np.ndarray, out: np.ndarray) -> None:
     out[1] = m
 
 
-@njit(cache=True, nogil=True)
-def voxel_radius_stats(
-    points: np.ndarray, voxel_size: float, radius: float, cap: int, out: np.ndarray
-) -> None:
-    """Voxel-grid filter, then radius outlier removal, then statistics of the survivors.
+# --------------------------------------------------------------------------- camera centroid
 
-    Same result as ``voxel_centroids`` followed by keeping the centroids with
-    ``radius_neighbor_counts(..., cap) >= cap`` (everything when ``cap <= 0``),
-    without materialising the sorted voxel list: the points are counting-sorted
-    into coarse cells of ``c = ceil(radius / voxel)`` voxels (so a cell is at least
-    ``radius`` wide and holds whole voxels), each cell's voxels are reduced with a
-    small local accumulator, and each voxel centroid then searches its own cell
-    and the 26 around it through precomputed cell offsets, stopping at ``cap``.
-    Falls back to the two general kernels when the coarse grid would be huge.
 
-    Args:
-        points: (N, 3) float64, N >= 1.
-        out: (11,) float64 written as in :func:`_stats` (``out[1]`` survivors).
+def camera_work_sizes(n: int) -> tuple[int, int, int]:
+    """Work-buffer lengths (int32, int64, float64) :func:`camera_cloud_stats` needs for ``n`` mask pixels.
+
+    The int32 buffer is the voxel table (cells), the float64 one holds its sums
+    (3 per cell) then the centroids and the sorted copy of the radius search.
     """
-    n = points.shape[0]
-    inv = 1.0 / voxel_size
-    origin = np.empty(3)
-    for k in range(3):
-        origin[k] = points[:, k].min() - 0.5 * voxel_size
-    c = np.int64(np.ceil(radius * inv)) if cap > 0 else 1
-    if c < 1:
-        c = 1
-    while c * voxel_size < radius:
-        c += 1
-    vidx = np.empty((n, 3), dtype=np.int64)
-    vmax = np.zeros(3, dtype=np.int64)
-    for i in range(n):
-        for k in range(3):
-            v = np.int64(np.floor((points[i, k] - origin[k]) * inv))
-            vidx[i, k] = v
-            if v > vmax[k]:
-                vmax[k] = v
-    dx = vmax[0] // c + 3  # one empty cell of padding on each side
-    dy = vmax[1] // c + 3
-    dz = vmax[2] // c + 3
-    n_cells = dx * dy * dz
-    if c > 16 or n_cells > 4 * n + 65536:
-        cent = voxel_centroids(points, voxel_size)
-        if cap > 0:
-            keep = radius_neighbor_counts(cent, radius, cap) >= cap
-        else:
-            keep = np.ones(cent.shape[0], dtype=np.bool_)
-        _stats(cent, keep, out)
-        return
-    # counting sort of the points by coarse cell (stable: voxel sums keep point order)
-    cell = np.empty(n, dtype=np.int64)
-    start = np.zeros(n_cells + 1, dtype=np.int64)
-    for i in range(n):
-        key = ((vidx[i, 0] // c + 1) * dy + (vidx[i, 1] // c + 1)) * dz + (vidx[i, 2] // c + 1)
-        cell[i] = key
-        start[key + 1] += 1
-    for j in range(n_cells):
-        start[j + 1] += start[j]
-    order = np.empty(n, dtype=np.int64)
-    fill = start[:-1].copy()
-    for i in range(n):
-        key = cell[i]
-        order[fill[key]] = i
-        fill[key] += 1
-    # voxel centroids, grouped by coarse cell
-    c3 = c * c * c
-    lcount = np.zeros(c3, dtype=np.int64)
-    lsum = np.zeros((c3, 3))
-    touched = np.empty(c3, dtype=np.int64)
-    cent = np.empty((n, 3))
-    cstart = np.zeros(n_cells + 1, dtype=np.int64)
-    m = 0
-    for key in range(n_cells):
-        cstart[key] = m
-        a, b = start[key], start[key + 1]
-        if a == b:
-            continue
-        nt = 0
-        for j in range(a, b):
-            i = order[j]
-            s = ((vidx[i, 0] % c) * c + (vidx[i, 1] % c)) * c + (vidx[i, 2] % c)
-            if lcount[s] == 0:
-                touched[nt] = s
-                nt += 1
-            lcount[s] += 1
-            for k in range(3):
-                lsum[s, k] += points[i, k]
-        for t in range(nt):
-            s = touched[t]
-            for k in range(3):
-                cent[m, k] = lsum[s, k] / lcount[s]
-                lsum[s, k] = 0.0
-            lcount[s] = 0
-            m += 1
-    cstart[n_cells] = m
-    keep = np.ones(m, dtype=np.bool_)
-    if cap > 0:
-        r2 = radius * radius
-        offsets = _cell_offsets(dy, dz)
-        for key in range(n_cells):
-            a, b = cstart[key], cstart[key + 1]
-            for i in range(a, b):
-                px, py, pz = cent[i, 0], cent[i, 1], cent[i, 2]
-                count = 0
-                for q in range(a, b):  # own cell first: the cap is usually reached there
-                    if q != i:
-                        ddx = cent[q, 0] - px
-                        ddy = cent[q, 1] - py
-                        ddz = cent[q, 2] - pz
-                        if ddx * ddx + ddy * ddy + ddz * ddz <= r2:
-                            count += 1
-                            if count >= cap:
-                                break
-                if count < cap:
-                    for o in range(26):
-                        nk = key + offsets[o]
-                        for q in range(cstart[nk], cstart[nk + 1]):
-                            ddx = cent[q, 0] - px
-                            ddy = cent[q, 1] - py
-                            ddz = cent[q, 2] - pz
-                            if ddx * ddx + ddy * ddy + ddz * ddz <= r2:
-                                count += 1
-                                if count >= cap:
-                                    break
-                        if count >= cap:
-                            break
-                keep[i] = count >= cap
-    _stats(cent[:m], keep, out)
+    cells = 4 * n + 65536
+    return cells, 8 * n + 65538, 3 * cells + 6 * n
 
 
 @njit(cache=True, nogil=True)
@@ -508,8 +458,8 @@ def camera_cloud_stats(
     fy: float,
     cx: float,
     cy: float,
-    z_min: float,
-    z_max: float,
+    z_min: float | np.floating,
+    z_max: float | np.floating,
     min_points: int,
     cluster: bool,
     lut: np.ndarray,
@@ -524,18 +474,29 @@ def camera_cloud_stats(
     voxel_size: float,
     radius: float,
     cap: int,
+    n_set: int,
+    ws32: np.ndarray,
+    ws64: np.ndarray,
+    wsf: np.ndarray,
 ) -> np.ndarray:
     """The whole camera path of one mask, straight from the mask and depth images.
 
     mask -> valid depth (``z_min <= z <= z_max``, compared in the depth dtype)
     -> nearest dominant depth cluster (bins through ``lut``, exact where a bin
-    edge falls in the LUT cell) -> back-projection (Eq. 1) -> voxel grid ->
-    radius outlier removal -> statistics.
+    edge falls in the LUT cell) -> back-projection (Eq. 1) -> voxel grid (origin
+    ``min - voxel / 2``) -> radius outlier removal (``>= cap`` other voxel
+    centroids within ``radius``) -> statistics of the survivors. Pass 1 keeps
+    only the packed pixel coordinates, pass 2 the back-projected points of the
+    cluster; no full-image index array and no per-step copy is made.
 
     Args:
         mask: (H*W,) uint8 view of the boolean mask; ``words``: its first
             ``8 * (H*W // 8)`` bytes as uint64, to skip empty stretches 8 pixels at a time.
         depth: (H*W,) depth [m] (float32 or float64).
+        n_set: number of nonzero mask pixels.
+        ws32, ws64, wsf: work buffers of :func:`camera_work_sizes` (n_set) elements or
+            more, ``len(wsf) == 3 * len(ws32) + 6 * n_set`` or more; ``ws32`` and the first
+            ``3 * len(ws32)`` elements of ``wsf`` must be zero (they are left that way).
 
     Returns:
         (11,) float64: ``[n_valid, n_kept, sum xyz, min xyz, max xyz]``;
@@ -544,75 +505,146 @@ def camera_cloud_stats(
     out = np.zeros(11)
     npx = mask.shape[0]
     nw = words.shape[0]
-    # pass 0: how many mask pixels, and where the first / last ones are
-    n_set = 0
-    w_first = nw
-    w_last = -1
-    for w in range(nw):
-        if words[w] != 0:
-            if w_first == nw:
-                w_first = w
-            w_last = w
-            for i in range(8 * w, 8 * w + 8):
-                if mask[i] != 0:
-                    n_set += 1
-    for i in range(8 * nw, npx):
-        if mask[i] != 0:
-            n_set += 1
+    n = n_set
+    pix = ws64[:n]  # packed (row << 32) | col of the valid pixels
     # pass 1: gather the valid depths, bin them
-    pix = np.empty(n_set, dtype=np.int64)
-    zs = np.empty(n_set)
-    bins = np.empty(n_set, dtype=np.int64)
     hist = np.zeros(n_bins, dtype=np.int64)
     n_lut = lut.shape[0]
-    n = 0
+    nv = 0
     tail = 8 * nw
-    i = 8 * w_first if w_first < nw else tail
+    row = 0
+    row_start = 0
+    i = 0
     while i < npx:
-        if i < tail and (i & 7) == 0:
-            w = i >> 3
-            if w > w_last:
-                i = tail
-                continue
-            if words[w] == 0:
-                i += 8
-                continue
+        if i < tail and (i & 7) == 0 and words[i >> 3] == 0:
+            i += 8
+            continue
         if mask[i] != 0:
             z = depth[i]
             if z >= z_min and z <= z_max:
-                zf = np.float64(z)
-                pix[n] = i
-                zs[n] = zf
-                if cluster:
-                    q = np.int64(zf * lut_inv_step)
-                    b = lut[q] if q < n_lut else -1
+                while i >= row_start + width:
+                    row += 1
+                    row_start += width
+                pix[nv] = (np.int64(row) << 32) | np.int64(i - row_start)
+                nv += 1
+                if cluster:  # bin through the LUT, exact where ambiguous; clamped
+                    zf = np.float64(z)
+                    q = np.int64(zf * lut_inv_step) if zf >= 0.0 else -1
+                    b = lut[q] if 0 <= q < n_lut else -1
                     if b < 0:
                         b = exact_bin(zf, bin_k, bin_g, bin_inv_w)
-                    if b >= n_bins:
-                        b = n_bins - 1
-                    bins[n] = b
-                    hist[b] += 1
-                n += 1
+                    hist[min(max(b, 0), n_bins - 1)] += 1
         i += 1
-    out[0] = n
-    if n < min_points or n == 0:
+    out[0] = nv
+    if nv < min_points or nv == 0:
         return out
     lo, hi = 0, n_bins
     if cluster:
         lo, hi = cluster_range(hist, valley_fraction, max_gap_bins, dominance)
-    # pass 2: back-project the selected depths (Eq. 1)
-    pts = np.empty((n, 3))
+    # pass 2: keep the cluster, back-project (Eq. 1), bounds
+    n_table = ws32.shape[0]
+    cent_all = wsf[3 * n_table : 3 * n_table + 3 * n]
+    pts = wsf[3 * n_table + 3 * n : 3 * n_table + 6 * n]  # later the radius search's copy
+    mn = np.full(3, np.inf)
+    mx = np.full(3, -np.inf)
     m = 0
-    for j in range(n):
-        if cluster and (bins[j] < lo or bins[j] > hi):
-            continue
-        i = pix[j]
-        z = zs[j]
-        pts[m, 0] = (np.float64(i % width) - cx) * z / fx
-        pts[m, 1] = (np.float64(i // width) - cy) * z / fy
-        pts[m, 2] = z
+    for j in range(nv):
+        p = pix[j]
+        r = p >> 32
+        c = p & 0xFFFFFFFF
+        zf = np.float64(depth[r * width + c])
+        if cluster:  # the same bin as in pass 1
+            q = np.int64(zf * lut_inv_step) if zf >= 0.0 else -1
+            b = lut[q] if 0 <= q < n_lut else -1
+            if b < 0:
+                b = exact_bin(zf, bin_k, bin_g, bin_inv_w)
+            b = min(max(b, 0), n_bins - 1)
+            if b < lo or b > hi:
+                continue
+        x = (np.float64(c) - cx) * zf / fx
+        y = (np.float64(r) - cy) * zf / fy
+        mn[0] = min(mn[0], x)
+        mx[0] = max(mx[0], x)
+        mn[1] = min(mn[1], y)
+        mx[1] = max(mx[1], y)
+        mn[2] = min(mn[2], zf)
+        mx[2] = max(mx[2], zf)
+        pts[3 * m] = x
+        pts[3 * m + 1] = y
+        pts[3 * m + 2] = zf
         m += 1
-    voxel_radius_stats(pts[:m], voxel_size, radius, cap, out)
+    # pass 3: voxel grid, accumulated in a dense table kept all-zero between calls
+    inv = 1.0 / voxel_size
+    origin = np.empty(3)
+    dims = np.empty(3, dtype=np.int64)
+    for k in range(3):
+        origin[k] = mn[k] - 0.5 * voxel_size
+        dims[k] = np.int64(np.floor((mx[k] - origin[k]) * inv)) + 1
+    n_cells = dims[0] * dims[1] * dims[2]
+    nvox = 0
+    finite = np.isfinite(mn).all() and np.isfinite(mx).all()
+    if finite and 0 < n_cells <= n_table:
+        dcount = ws32[:n_cells]
+        dsum = wsf[: 3 * n_cells]
+        for j in range(m):
+            x, y, zf = pts[3 * j], pts[3 * j + 1], pts[3 * j + 2]
+            key = (
+                np.int64(np.floor((x - origin[0]) * inv)) * dims[1]
+                + np.int64(np.floor((y - origin[1]) * inv))
+            ) * dims[2] + np.int64(np.floor((zf - origin[2]) * inv))
+            dcount[key] += 1
+            dsum[3 * key] += x
+            dsum[3 * key + 1] += y
+            dsum[3 * key + 2] += zf
+        for key in range(n_cells):  # voxel-key order, as voxel_centroids; resets the table
+            cnt = dcount[key]
+            if cnt > 0:
+                for k in range(3):
+                    cent_all[3 * nvox + k] = dsum[3 * key + k] / cnt
+                    dsum[3 * key + k] = 0.0
+                dcount[key] = 0
+                nvox += 1
+    else:  # huge grid (or non-finite points): stable sort of the voxel keys
+        keys = np.empty(m, dtype=np.int64)
+        for j in range(m):
+            keys[j] = (
+                np.int64(np.floor((pts[3 * j] - origin[0]) * inv)) * dims[1]
+                + np.int64(np.floor((pts[3 * j + 1] - origin[1]) * inv))
+            ) * dims[2] + np.int64(np.floor((pts[3 * j + 2] - origin[2]) * inv))
+        order = np.argsort(keys, kind="mergesort")
+        cnt = 0
+        for t in range(m):
+            j = order[t]
+            if t == 0 or keys[j] != keys[order[t - 1]]:
+                if t > 0:
+                    for k in range(3):
+                        cent_all[3 * nvox - 3 + k] /= cnt
+                for k in range(3):
+                    cent_all[3 * nvox + k] = 0.0
+                nvox += 1
+                cnt = 0
+            cnt += 1
+            for k in range(3):
+                cent_all[3 * nvox - 3 + k] += pts[3 * j + k]
+        for k in range(3):
+            cent_all[3 * nvox - 3 + k] /= cnt
+    cent = cent_all[: 3 * nvox].reshape((nvox, 3))
+    # radius outlier removal on the voxel centroids
+    counts = ws64[n : 2 * n]
+    if cap > 0:
+        _radius_counts(
+            cent,
+            radius,
+            cap,
+            counts,
+            ws64[4 * n :],
+            ws64[2 * n : 3 * n],
+            ws64[3 * n : 4 * n],
+            wsf[3 * n_table + 3 * n :],
+        )
+    else:
+        counts[:nvox] = 0
+    _stats(cent, counts[:nvox], cap, out)
     return out
 
 
@@ -662,7 +694,7 @@ def project_scan(
             out[m, 2] = zc
             pix[m] = np.int64(row) * width + np.int64(col)
             m += 1
-    return out[:m], pix[:m]
+    return out[:m].copy(), pix[:m].copy()
 
 
 @njit(cache=True, nogil=True)
@@ -693,23 +725,21 @@ def lidar_mask_select(
             m += 1
     if m < min_points or m == 0:
         return m, np.empty((0, 3))
-    if not cluster:
-        out = np.empty((m, 3))
+    keep = np.ones(m, dtype=np.bool_)
+    kept = m
+    if cluster:
+        rng = np.empty(m)
         for j in range(m):
-            for k in range(3):
-                out[j, k] = points[sel[j], k]
-        return m, out
-    rng = np.empty(m)
-    for j in range(m):
-        i = sel[j]
-        rng[j] = np.sqrt(
-            points[i, 0] * points[i, 0] + points[i, 1] * points[i, 1] + points[i, 2] * points[i, 2]
+            i = sel[j]
+            x, y, z = points[i, 0], points[i, 1], points[i, 2]
+            rng[j] = np.sqrt(x * x + y * y + z * z)
+        keep = cluster_select(
+            rng, bin_k, bin_g, bin_inv_w, valley_fraction, max_gap_bins, dominance
         )
-    keep = cluster_select(rng, bin_k, bin_g, bin_inv_w, valley_fraction, max_gap_bins, dominance)
-    kept = 0
-    for j in range(m):
-        if keep[j]:
-            kept += 1
+        kept = 0
+        for j in range(m):
+            if keep[j]:
+                kept += 1
     out = np.empty((kept, 3))
     q = 0
     for j in range(m):
@@ -727,10 +757,10 @@ def radius_filter_stats(points: np.ndarray, radius: float, cap: int) -> np.ndarr
     Returns (11,) float64 as :func:`_stats` (``out[1]`` survivors); ``cap <= 0`` keeps all.
     """
     out = np.zeros(11)
-    out[0] = points.shape[0]
-    if cap > 0:
-        keep = radius_neighbor_counts(points, radius, cap) >= cap
-    else:
-        keep = np.ones(points.shape[0], dtype=np.bool_)
-    _stats(points, keep, out)
+    n = points.shape[0]
+    out[0] = n
+    counts = np.zeros(n, dtype=np.int64)
+    if cap > 0 and n > 0:
+        counts = radius_neighbor_counts(points, radius, cap)
+    _stats(points, counts, max(cap, 0), out)
     return out

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import functools
 import math
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -93,9 +94,18 @@ def _cluster_args(params: DepthClusterParams) -> tuple[float, float, float, floa
     )
 
 
-@functools.lru_cache(maxsize=32)
 def _bin_lut(params: DepthClusterParams, z_max: float) -> tuple[npt.NDArray[np.int64], float, int]:
-    """Bin lookup table over ``[0, z_max]`` in steps of ``bin_width / 32``.
+    """:func:`_make_bin_lut`, cached per parameters."""
+    try:
+        return _cached_bin_lut(params, z_max)
+    except TypeError:  # unhashable parameters
+        return _make_bin_lut(params, z_max)
+
+
+def _make_bin_lut(
+    params: DepthClusterParams, z_max: float
+) -> tuple[npt.NDArray[np.int64], float, int]:
+    """Bin lookup table over ``[0, z_max]`` in steps of ``bin_width / 32`` (at most 2^20 steps).
 
     Entry ``q`` is the bin of every depth in ``[q, q + 1) * step`` (bins are
     monotonic in depth), or -1 where a bin edge falls inside that step and the
@@ -107,14 +117,17 @@ def _bin_lut(params: DepthClusterParams, z_max: float) -> tuple[npt.NDArray[np.i
         t = np.log1p(z * k) / g if g > 0 else z * inv_w
         return np.floor(t).astype(np.int64)
 
-    step = params.bin_width / 32.0
+    step = max(params.bin_width / 32.0, z_max / 2**20)
     q = np.arange(int(z_max / step) + 2, dtype=np.float64)
     lo, hi = bins(q * step * (1.0 - 1e-9)), bins((q + 1.0) * step * (1.0 + 1e-9))
     lut = np.where(lo == hi, lo, -1).astype(np.int64)
     return lut, 1.0 / step, int(bins(np.array([z_max * (1.0 + 1e-9)]))[0]) + 2
 
 
-def _flat_mask(mask: BoolArray) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.uint64]]:
+_cached_bin_lut = functools.lru_cache(maxsize=32)(_make_bin_lut)
+
+
+def _flat_mask(mask: BoolArray) -> tuple[np.ndarray, np.ndarray]:
     """A boolean image as flat uint8 bytes (no copy when possible) and its 8-byte words."""
     m = np.asarray(mask)
     if m.dtype not in (np.bool_, np.uint8, np.int8):
@@ -123,6 +136,36 @@ def _flat_mask(mask: BoolArray) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.u
     if m.ctypes.data % 8:
         m = m.copy()
     return m, m[: len(m) // 8 * 8].view(np.uint64)
+
+
+class _Work(threading.local):
+    """Per-thread work buffers of the camera kernel, grown on demand and kept between calls."""
+
+    def __init__(self) -> None:
+        self.ws32: np.ndarray = np.empty(0, dtype=np.int32)  # voxel table: all zero between calls
+        self.ws64: np.ndarray = np.empty(0, dtype=np.int64)
+        self.wsf: np.ndarray = np.empty(0, dtype=np.float64)  # 3 sums per voxel first: zero too
+
+    def get(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        n32, n64, _ = _kernels.camera_work_sizes(n)
+        if len(self.ws32) < n32:
+            n32 += n32 // 2
+            self.ws32 = np.zeros(n32, dtype=np.int32)
+            self.wsf = np.zeros(0)
+        if len(self.ws64) < n64:
+            self.ws64 = np.empty(n64 + n64 // 2, dtype=np.int64)
+        nf = 3 * len(self.ws32) + 6 * n
+        if len(self.wsf) < nf:
+            self.wsf = np.zeros(nf + 3 * n, dtype=np.float64)
+        return self.ws32, self.ws64, self.wsf
+
+    def reset(self) -> None:
+        self.ws32 = np.empty(0, dtype=np.int32)
+        self.ws64 = np.empty(0, dtype=np.int64)
+        self.wsf = np.empty(0, dtype=np.float64)
+
+
+_WORK = _Work()
 
 
 def _estimate(stats: npt.NDArray[np.float64], scale: float) -> CentroidEstimate:
@@ -151,7 +194,10 @@ def radius_outlier_filter(points: FloatArray, radius: float, min_neighbors: int)
     """Radius outlier removal: keep points with at least ``min_neighbors`` others within ``radius``.
 
     Same semantics as PCL's ``RadiusOutlierRemoval`` and Open3D's
-    ``remove_radius_outlier(nb_points=min_neighbors + 1, radius)`` (Open3D counts the point itself).
+    ``remove_radius_outlier(nb_points=min_neighbors, radius)``: Open3D's radius search
+    returns the point itself but it keeps points whose search finds *more than*
+    ``nb_points``, i.e. at least ``nb_points`` others (checked against Open3D 0.20; its
+    radius is strict, ours inclusive, which only matters for points exactly ``radius`` apart).
     """
     if min_neighbors <= 0 or len(points) == 0:
         return points
@@ -213,32 +259,44 @@ def camera_centroid(
     dc = params.depth_cluster
     lut, lut_inv_step, n_bins = _bin_lut(dc, float(params.max_range))
     k, g, inv_w, valley, gap, dominance = _cluster_args(dc)
-    stats = _kernels.camera_cloud_stats(
-        flat,
-        words,
-        d,
-        intrinsics.width,
-        float(intrinsics.fx),
-        float(intrinsics.fy),
-        float(intrinsics.cx),
-        float(intrinsics.cy),
-        d.dtype.type(min_depth),  # compared in the depth dtype, as numpy does
-        d.dtype.type(params.max_range),
-        params.min_points,
-        bool(dc.enabled),
-        lut,
-        lut_inv_step,
-        n_bins,
-        k,
-        g,
-        inv_w,
-        valley,
-        gap,
-        dominance,
-        float(params.voxel_size),
-        float(params.outlier_radius),
-        int(params.outlier_min_neighbors),
-    )
+    n_set = int(np.count_nonzero(flat))
+    if n_set < params.min_points:
+        return None
+    ws32, ws64, wsf = _WORK.get(n_set)
+    try:
+        stats = _kernels.camera_cloud_stats(
+            flat,
+            words,
+            d,
+            intrinsics.width,
+            float(intrinsics.fx),
+            float(intrinsics.fy),
+            float(intrinsics.cx),
+            float(intrinsics.cy),
+            d.dtype.type(min_depth),  # compared in the depth dtype, as numpy does
+            d.dtype.type(params.max_range),
+            params.min_points,
+            bool(dc.enabled),
+            lut,
+            lut_inv_step,
+            n_bins,
+            k,
+            g,
+            inv_w,
+            valley,
+            gap,
+            dominance,
+            float(params.voxel_size),
+            float(params.outlier_radius),
+            int(params.outlier_min_neighbors),
+            n_set,
+            ws32,
+            ws64,
+            wsf,
+        )
+    except BaseException:
+        _WORK.reset()  # the voxel table may not be all zero any more
+        raise
     if stats[0] < params.min_points or stats[1] < params.min_points:
         return None
     return _estimate(stats, params.radius_scale)

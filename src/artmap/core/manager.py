@@ -41,6 +41,25 @@ from artmap.core.types import Artifact, Observation
 log = logging.getLogger(__name__)
 
 _NS = 1_000_000_000
+_SENSOR_KEYS: dict[frozenset, tuple[str, ...]] = {}
+
+
+def _sensor_keys(sensors: frozenset) -> tuple[str, ...]:
+    """The ``sensor_counts`` keys (sensor values) of a set of sensors, cached per set."""
+    keys = _SENSOR_KEYS.get(sensors)
+    if keys is None:
+        keys = tuple(s.value for s in sensors)
+        if len(_SENSOR_KEYS) < 64:
+            _SENSOR_KEYS[sensors] = keys
+    return keys
+
+
+def _xyz(p: object) -> tuple[float, float, float]:
+    """A (3,) position as three Python floats."""
+    if isinstance(p, np.ndarray) and p.dtype == np.float64 and p.shape == (3,):
+        x, y, z = p.tolist()
+        return x, y, z
+    return float(p[0]), float(p[1]), float(p[2])  # type: ignore[index]
 
 
 class ArtifactTrack:
@@ -69,7 +88,10 @@ class ArtifactTrack:
     def __init__(self, track_id: int, obs: Observation, window: int) -> None:
         self.id = track_id
         self.class_name = obs.class_name
-        self.window: deque[tuple[float, float, float, float, float]] = deque(maxlen=window)
+        # (x, y, z, radius, view angle, cos angle, sin angle) per observation
+        self.window: deque[tuple[float, float, float, float, float, float, float]] = deque(
+            maxlen=window
+        )
         self.n_obs = 0
         self.first_seen = obs.stamp
         self.last_seen = obs.stamp
@@ -80,33 +102,39 @@ class ArtifactTrack:
         self.radius = 0.0
         self.variance = 0.0
         self.view_angle = 0.0
-        self.add(obs)
+        self._add(obs, *_xyz(obs.position))
 
     def add(self, obs: Observation) -> None:
         """Push one observation and recompute mu (Eq. 7), sigma (Eq. 8), mean radius and angle."""
-        p = obs.position
-        self.window.append(
-            (float(p[0]), float(p[1]), float(p[2]), float(obs.radius), float(obs.view_angle))
-        )
+        self._add(obs, *_xyz(obs.position))
+
+    def _add(self, obs: Observation, px: float, py: float, pz: float) -> None:
+        a = float(obs.view_angle)
+        window = self.window
+        window.append((px, py, pz, float(obs.radius), a, math.cos(a), math.sin(a)))
         self.n_obs += 1
-        self.last_seen = max(self.last_seen, obs.stamp)
-        self.first_seen = min(self.first_seen, obs.stamp)
-        for s in obs.sensors:
-            self.sensor_counts[s.value] = self.sensor_counts.get(s.value, 0) + 1
-        n = len(self.window)
-        sx = sy = sz = sr = 0.0
-        sc = ss = 0.0
-        for x, y, z, r, a in self.window:
+        stamp = obs.stamp
+        if stamp > self.last_seen:
+            self.last_seen = stamp
+        if stamp < self.first_seen:
+            self.first_seen = stamp
+        counts = self.sensor_counts
+        for key in _sensor_keys(obs.sensors):
+            counts[key] = counts.get(key, 0) + 1
+        n = len(window)
+        sx = sy = sz = sr = sc = ss = 0.0
+        for x, y, z, r, _, c, si in window:
             sx += x
             sy += y
             sz += z
             sr += r
-            sc += math.cos(a)
-            ss += math.sin(a)
+            sc += c
+            ss += si
         mx, my, mz = sx / n, sy / n, sz / n
         var = 0.0
-        for x, y, z, _, _ in self.window:
-            var += (x - mx) ** 2 + (y - my) ** 2 + (z - mz) ** 2
+        for x, y, z, _, _, _, _ in window:
+            dx, dy, dz = x - mx, y - my, z - mz
+            var += dx * dx + dy * dy + dz * dz
         self.mean = (mx, my, mz)
         self.radius = sr / n
         self.variance = var / n
@@ -147,25 +175,42 @@ class SpatialHash:
     def __init__(self, cell_size: float) -> None:
         self.cell_size = cell_size
         self._inv = 1.0 / cell_size
-        self._cells: dict[tuple[str, int, int, int], list[ArtifactTrack]] = {}
+        # class -> (cx, cy, cz) -> tracks
+        self._cells: dict[str, dict[tuple[int, int, int], list[ArtifactTrack]]] = {}
 
     def _key(self, class_name: str, p: tuple[float, float, float]) -> tuple[str, int, int, int]:
         inv = self._inv
         return (class_name, math.floor(p[0] * inv), math.floor(p[1] * inv), math.floor(p[2] * inv))
 
-    def insert(self, track: ArtifactTrack) -> None:
-        key = self._key(track.class_name, track.mean)
-        self._cells.setdefault(key, []).append(track)
+    def _add(self, track: ArtifactTrack, key: tuple[str, int, int, int]) -> None:
+        grid = self._cells.get(key[0])
+        if grid is None:
+            grid = self._cells[key[0]] = {}
+        cell = key[1:]
+        bucket = grid.get(cell)
+        if bucket is None:
+            grid[cell] = [track]
+        else:
+            bucket.append(track)
         track.cell = key
 
+    def insert(self, track: ArtifactTrack) -> None:
+        self._add(track, self._key(track.class_name, track.mean))
+
     def remove(self, track: ArtifactTrack) -> None:
-        if track.cell is None:
+        key = track.cell
+        if key is None:
             return
-        bucket = self._cells.get(track.cell)
-        if bucket is not None:
-            bucket.remove(track)
-            if not bucket:
-                del self._cells[track.cell]
+        grid = self._cells.get(key[0])
+        if grid is not None:
+            cell = key[1:]
+            bucket = grid.get(cell)
+            if bucket is not None:
+                bucket.remove(track)
+                if not bucket:
+                    del grid[cell]
+                    if not grid:
+                        del self._cells[key[0]]
         track.cell = None
 
     def moved(self, track: ArtifactTrack) -> None:
@@ -173,27 +218,32 @@ class SpatialHash:
         key = self._key(track.class_name, track.mean)
         if key != track.cell:
             self.remove(track)
-            self._cells.setdefault(key, []).append(track)
-            track.cell = key
+            self._add(track, key)
+
+    def grid(self, class_name: str) -> dict[tuple[int, int, int], list[ArtifactTrack]] | None:
+        """The cells of one class (None when it has no artifact)."""
+        return self._cells.get(class_name)
 
     def candidates(self, class_name: str, p: tuple[float, float, float]) -> Iterable[ArtifactTrack]:
         """Tracks of ``class_name`` in the 2x2x2 cells around ``p`` (all within half a cell)."""
+        grid = self._cells.get(class_name)
+        if not grid:
+            return
         inv = self._inv
         fx, fy, fz = p[0] * inv, p[1] * inv, p[2] * inv
         ix, iy, iz = math.floor(fx), math.floor(fy), math.floor(fz)
         jx = ix + 1 if fx - ix >= 0.5 else ix - 1
         jy = iy + 1 if fy - iy >= 0.5 else iy - 1
         jz = iz + 1 if fz - iz >= 0.5 else iz - 1
-        cells = self._cells
         for cx in (ix, jx):
             for cy in (iy, jy):
                 for cz in (iz, jz):
-                    bucket = cells.get((class_name, cx, cy, cz))
+                    bucket = grid.get((cx, cy, cz))
                     if bucket:
                         yield from bucket
 
     def __len__(self) -> int:
-        return sum(len(b) for b in self._cells.values())
+        return sum(len(b) for grid in self._cells.values() for b in grid.values())
 
 
 @dataclass
@@ -235,16 +285,40 @@ class ArtifactsManager:
         return min(max(r, self.params.min_association_radius), self.params.max_association_radius)
 
     def _associate(self, obs: Observation) -> ArtifactTrack | None:
-        p = obs.position
-        px, py, pz = float(p[0]), float(p[1]), float(p[2])
+        return self._nearest(obs, *_xyz(obs.position))
+
+    def _nearest(self, obs: Observation, px: float, py: float, pz: float) -> ArtifactTrack | None:
+        """The nearest same-class track within its association radius (the candidates loop inlined)."""
+        grid = self._index.grid(obs.class_name)
+        if not grid:
+            return None
+        inv = self._index._inv
+        fx, fy, fz = px * inv, py * inv, pz * inv
+        ix, iy, iz = math.floor(fx), math.floor(fy), math.floor(fz)
+        jx = ix + 1 if fx - ix >= 0.5 else ix - 1
+        jy = iy + 1 if fy - iy >= 0.5 else iy - 1
+        jz = iz + 1 if fz - iz >= 0.5 else iz - 1
+        params = self.params
+        r_min, r_max = params.min_association_radius, params.max_association_radius
+        r_obs = obs.radius if params.use_observation_radius else -math.inf
         best: ArtifactTrack | None = None
         best_d2 = math.inf
-        for track in self._index.candidates(obs.class_name, (px, py, pz)):
-            mx, my, mz = track.mean
-            d2 = (mx - px) ** 2 + (my - py) ** 2 + (mz - pz) ** 2
-            r = self._association_radius(track, obs)
-            if d2 < r * r and d2 < best_d2:
-                best, best_d2 = track, d2
+        get = grid.get
+        for cx in (ix, jx):
+            for cy in (iy, jy):
+                for cz in (iz, jz):
+                    bucket = get((cx, cy, cz))
+                    if not bucket:
+                        continue
+                    for track in bucket:
+                        mx, my, mz = track.mean
+                        d2 = (mx - px) ** 2 + (my - py) ** 2 + (mz - pz) ** 2
+                        r = track.radius
+                        if r_obs > r:
+                            r = r_obs
+                        r = min(max(r, r_min), r_max)
+                        if d2 < r * r and d2 < best_d2:
+                            best, best_d2 = track, d2
         return best
 
     def update(self, observations: Iterable[Observation]) -> list[int]:
@@ -254,25 +328,30 @@ class ArtifactsManager:
             The artifact id each observation went to, in order.
         """
         ids: list[int] = []
+        stats = self.stats
+        window = self.params.window
+        index, temporary, dirty = self._index, self._temporary, self._dirty
         with self._lock:
             for obs in observations:
-                self.stats.observations += 1
-                self._now = max(self._now, obs.stamp)
-                track = self._associate(obs)
+                stats.observations += 1
+                if obs.stamp > self._now:
+                    self._now = obs.stamp
+                px, py, pz = _xyz(obs.position)
+                track = self._nearest(obs, px, py, pz)
                 if track is None:
-                    track = ArtifactTrack(self._next_id, obs, self.params.window)
+                    track = ArtifactTrack(self._next_id, obs, window)
                     self._next_id += 1
-                    self._index.insert(track)
-                    self._temporary[track.id] = track
-                    self.stats.created += 1
+                    index.insert(track)
+                    temporary[track.id] = track
+                    stats.created += 1
                 else:
-                    track.add(obs)
-                    self._index.moved(track)
-                    self.stats.associated += 1
+                    track._add(obs, px, py, pz)
+                    index.moved(track)
+                    stats.associated += 1
                     if not track.stable:
-                        self._temporary.move_to_end(track.id)
+                        temporary.move_to_end(track.id)
                 if not track.stable:
-                    self._dirty.add(track.id)
+                    dirty.add(track.id)
                 ids.append(track.id)
         return ids
 

@@ -1,0 +1,150 @@
+"""Artifacts manager association cost (Section III-B) with a large map already built.
+
+The map holds N artifacts (1k or 100k) at random positions over a
+1000 x 1000 x 2 m area, 8 classes mixed, radii 0.3-0.8 m; half of them have
+been seen 5 times and promoted to the stable buffer by a stabilizer pass, the
+rest are temporary. Then batches of prebuilt observations (not timed) go
+through ``ArtifactsManager.update``: 80% land within a few centimetres of an
+existing artifact of their class (they associate and update its filter), 20%
+land anywhere (they mostly create new artifacts). The figure is wall time per
+observation, median over rounds, for per-frame batches of 5 (as the mapper
+calls it) and for one call with the whole round.
+
+Run: ``python benchmarks/bench_manager.py`` (``--quick`` for a smoke run).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import time
+
+import numpy as np
+
+from artmap.core.manager import ArtifactsManager
+from artmap.core.params import ManagerParams
+from artmap.core.types import Observation, Sensor
+
+S = 1_000_000_000
+CLASSES = ("backpack", "drill", "extinguisher", "helmet", "rope", "survivor", "vent", "phone")
+EXTENT = np.array([1000.0, 1000.0, 2.0])
+SENSORS = frozenset({Sensor.CAMERA, Sensor.LIDAR})
+
+
+def observation(cls: str, p: np.ndarray, r: float, stamp: int, angle: float) -> Observation:
+    return Observation(
+        class_name=cls,
+        position=p,
+        radius=r,
+        view_angle=angle,
+        sensors=SENSORS,
+        distance=3.0,
+        stamp=stamp,
+    )
+
+
+def build_map(n: int, rng: np.random.Generator) -> tuple[ArtifactsManager, list[tuple]]:
+    """A manager holding ``n`` artifacts (half stable); returns it and the artifacts' truth."""
+    m = ArtifactsManager(ManagerParams(stabilizer="inline"))
+    pos = rng.random((n, 3)) * EXTENT
+    cls = rng.integers(0, len(CLASSES), n)
+    rad = rng.uniform(0.3, 0.8, n)
+    truth = [(CLASSES[c], p, r) for c, p, r in zip(cls, pos, rad, strict=True)]
+    t = 0
+    m.update(observation(c, p, r, t, 0.0) for c, p, r in truth)
+    for k in range(4):  # half of them seen 5 times, consistently: promoted
+        t = (k + 1) * S // 10
+        m.update(
+            observation(c, p + rng.normal(0.0, 0.01, 3), r, t, 0.1 * k)
+            for c, p, r in truth[: n // 2]
+        )
+    m.stabilize()
+    return m, truth
+
+
+def make_round(truth: list[tuple], n_obs: int, stamp: int, rng: np.random.Generator) -> list:
+    """``n_obs`` prebuilt observations: 80% near a known artifact, 20% anywhere."""
+    out = []
+    pick = rng.integers(0, len(truth), n_obs)
+    far = rng.random(n_obs) < 0.2
+    for i in range(n_obs):
+        cls, p, r = truth[pick[i]]
+        if far[i]:
+            p = rng.random(3) * EXTENT
+        else:
+            p = p + rng.normal(0.0, 0.03, 3)
+        out.append(observation(cls, p, r * rng.uniform(0.9, 1.1), stamp, rng.uniform(-3, 3)))
+    return out
+
+
+def bench(
+    n_map: int, n_obs: int, rounds: int, batch: int, seed: int = 0
+) -> tuple[float, float, dict]:
+    """Median wall and CPU µs per observation over ``rounds`` rounds of ``n_obs`` observations."""
+    rng = np.random.default_rng(seed)
+    m, truth = build_map(n_map, rng)
+    data = [make_round(truth, n_obs, S + k * S // 10, rng) for k in range(rounds + 1)]
+    wall, cpu = [], []
+    for k, obs in enumerate(data):
+        batches = [obs[i : i + batch] for i in range(0, len(obs), batch)]
+        t0, c0 = time.perf_counter(), time.thread_time()
+        for b in batches:
+            m.update(b)
+        dt, dc = time.perf_counter() - t0, time.thread_time() - c0
+        if k:  # the first round is a warm-up
+            wall.append(1e6 * dt / len(obs))
+            cpu.append(1e6 * dc / len(obs))
+    stats = {
+        "artifacts": len(m),
+        "stable": len(m.stable_artifacts()),
+        "associated": m.stats.associated,
+        "created": m.stats.created,
+    }
+    return statistics.median(wall), statistics.median(cpu), stats
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="small rounds: a smoke run for CI")
+    ap.add_argument("--cpu", type=int, default=None, help="core to pin to (default: first)")
+    args = ap.parse_args(argv)
+    if hasattr(os, "sched_setaffinity"):
+        cpu = args.cpu if args.cpu is not None else min(os.sched_getaffinity(0))
+        os.sched_setaffinity(0, {cpu})
+    from rich import box
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console(width=120)
+    n_obs, rounds = (1000, 3) if args.quick else (10_000, 7)
+    table = Table(
+        title="ArtifactsManager.update, one core, µs per observation (median over rounds)",
+        box=box.MARKDOWN,
+    )
+    cols = ("artifacts in map", "5 / call: wall", "CPU", f"{n_obs} / call: wall", "CPU")
+    for col in (*cols, "map after"):
+        table.add_column(col, justify="right")
+    for n_map in (1_000, 100_000):
+        w5, c5, st = bench(n_map, n_obs, rounds, 5)
+        wall, cpu, _ = bench(n_map, n_obs, rounds, n_obs)
+        table.add_row(
+            f"{n_map:,}",
+            f"{w5:.2f}",
+            f"{c5:.2f}",
+            f"{wall:.2f}",
+            f"{cpu:.2f}",
+            f"{st['artifacts']:,} ({st['stable']:,} stable)",
+        )
+    console.print(table)
+    console.print(
+        f"{n_obs:,} prebuilt observations per round, 80% within ~3 cm of an artifact of their "
+        "class, 20% anywhere; 8 classes, radii 0.3-0.8 m, map 1000 x 1000 x 2 m. 'wall': "
+        "perf_counter, 'CPU': thread_time (not inflated by other processes sharing the core)."
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
