@@ -177,6 +177,22 @@ def test_lidar_outlier_parameters_scale_with_point_count() -> None:
     assert lidar_outlier_parameters(16, p) == (pytest.approx(0.5), 1)  # 2 / sqrt(16), round(0.8)
     assert lidar_outlier_parameters(100, p) == (pytest.approx(0.2), 5)  # 2 / 10, round(5)
     assert lidar_outlier_parameters(400, p) == (pytest.approx(0.15), 5)  # clipped both
+    # far away the points spread out: the radius grows with distance (0.012 m per metre)
+    assert lidar_outlier_parameters(400, p, distance=40.0) == (pytest.approx(0.48), 5)
+    assert lidar_outlier_parameters(400, p, distance=100.0) == (pytest.approx(0.6), 5)  # capped
+
+
+def test_far_sparse_object_survives_the_lidar_filter() -> None:
+    # a car 40 m ahead seen by a dense lidar: 13 columns 0.14 m apart x 10 rows 0.15 m apart
+    x, y = np.meshgrid(np.arange(13) * 0.14, np.arange(10) * 0.15)
+    pts = np.stack([x.ravel(), y.ravel(), np.full(x.size, 40.0)], -1)
+    p = LidarCentroidParams()
+    # by the count alone: radius 2 / sqrt(130) = 0.175 m with 5 neighbours: a grid point has
+    # only 4 within 0.175 m (the diagonal is 0.205 m) -> the whole car would be deleted
+    r0, k0 = lidar_outlier_parameters(len(pts), p)
+    assert len(radius_outlier_filter(pts, r0, k0)) == 0
+    r, k = lidar_outlier_parameters(len(pts), p, distance=40.0)
+    assert r == pytest.approx(0.48) and len(radius_outlier_filter(pts, r, k)) == len(pts)
 
 
 def lidar_scene(K: CameraIntrinsics) -> tuple[np.ndarray, np.ndarray]:

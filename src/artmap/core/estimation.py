@@ -215,8 +215,15 @@ def radius_from_extents(points: FloatArray, scale: float) -> float:
     return float(scale * 0.5 * (extents[1] + extents[2]))
 
 
-def lidar_outlier_parameters(n: int, params: LidarCentroidParams) -> tuple[float, int]:
+def lidar_outlier_parameters(
+    n: int, params: LidarCentroidParams, distance: float = 0.0
+) -> tuple[float, int]:
     """Radius-filter parameters that scale with the point count ``n`` (Section III-A).
+
+    The search radius also has a floor proportional to the cloud's ``distance``
+    [m]: a scan's points spread apart linearly with range (0.2 deg steps are
+    14 cm apart at 40 m), so a radius sized by the count alone would delete a
+    whole far object's ring of points.
 
     Returns ``(radius [m], min_neighbors)``; ``min_neighbors == 0`` disables the filter
     for clouds under ``outlier_min_points`` points.
@@ -224,7 +231,11 @@ def lidar_outlier_parameters(n: int, params: LidarCentroidParams) -> tuple[float
     if n < params.outlier_min_points:
         return params.outlier_radius_max, 0
     radius = min(
-        max(params.outlier_radius_scale / math.sqrt(n), params.outlier_radius_min),
+        max(
+            params.outlier_radius_scale / math.sqrt(n),
+            params.outlier_radius_min,
+            params.outlier_radius_per_metre * distance,
+        ),
         params.outlier_radius_max,
     )
     k = min(max(round(params.outlier_neighbor_fraction * n), 1), params.outlier_neighbors_max)
@@ -391,7 +402,8 @@ def lidar_centroid(
     )
     if n_in < params.min_points:
         return None
-    radius, k_min = lidar_outlier_parameters(len(points), params)
+    distance = float(np.median(np.sqrt(np.einsum("ij,ij->i", points, points))))
+    radius, k_min = lidar_outlier_parameters(len(points), params, distance)
     stats = _kernels.radius_filter_stats(points, float(radius), int(k_min))
     if stats[1] < params.min_points:
         return None

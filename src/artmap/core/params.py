@@ -116,7 +116,9 @@ class LidarCentroidParams:
     The paper makes both radius-filter parameters depend on the number ``n`` of
     lidar points inside the mask: sparse clouds (far or small objects) need a
     larger search radius and fewer neighbours. We use
-    ``radius = clip(outlier_radius_scale / sqrt(n), outlier_radius_min, outlier_radius_max)`` and
+    ``radius = clip(max(outlier_radius_scale / sqrt(n), outlier_radius_per_metre * d),
+    outlier_radius_min, outlier_radius_max)`` (d: median distance of the points, since a
+    scan's point spacing grows with range) and
     ``min_neighbors = clip(round(outlier_neighbor_fraction * n), 1, outlier_neighbors_max)``;
     below ``outlier_min_points`` points the filter is skipped (it would delete everything).
 
@@ -136,6 +138,7 @@ class LidarCentroidParams:
     outlier_radius_scale: float = 2.0
     outlier_radius_min: float = 0.15
     outlier_radius_max: float = 0.6
+    outlier_radius_per_metre: float = 0.012
     outlier_neighbor_fraction: float = 0.05
     outlier_neighbors_max: int = 5
     radius_scale: float = 0.5
@@ -155,7 +158,11 @@ class LidarCentroidParams:
             outlier_radius_max=self.outlier_radius_max,
             radius_scale=self.radius_scale,
         )
-        _non_negative("lidar", min_range=self.min_range)
+        _non_negative(
+            "lidar",
+            min_range=self.min_range,
+            outlier_radius_per_metre=self.outlier_radius_per_metre,
+        )
         _fraction("lidar", outlier_neighbor_fraction=self.outlier_neighbor_fraction)
         if self.min_range >= self.max_range:
             raise ConfigError(
