@@ -239,10 +239,11 @@ def config_check(path: Annotated[Path, typer.Argument(help="A YAML config file."
 
 
 def _register_commands() -> None:
-    from artmap.cli import map_commands, segment
+    from artmap.cli import map_commands, segment, ui_commands
 
     segment.register(app, console)
     map_commands.register(app, console)
+    ui_commands.register(app, console)
 
 
 _register_commands()

@@ -10,7 +10,9 @@ empty = all) and the ``~reload_classes`` service (std_srvs/Trigger, reads the
 ``~classes`` parameter) change the class filter at run time; ``~save``
 (std_srvs/Trigger) writes the map now. Checkpoints every
 ``~checkpoint_every_s``; the map is saved to ``~output`` on shutdown
-(SIGINT/SIGTERM). Parameters: docs/ros.md.
+(SIGINT/SIGTERM). Parameters: docs/ros.md. With ``~interactive_markers`` (default
+true) the stable artifacts are also served as Rviz interactive markers on
+``~artifacts`` with a right-click menu Go To / Delete / Relabel (docs/ui.md).
 """
 
 from __future__ import annotations
@@ -21,7 +23,8 @@ from dataclasses import fields
 from typing import Any
 
 from artmap.ros._env import import_rospy
-from artmap.ros.live import LiveMapper, NodeParams
+from artmap.ros.live import NodeParams
+from artmap.ros.live_edit import EditableLiveMapper
 
 
 def read_params(rospy: Any) -> NodeParams:
@@ -30,6 +33,29 @@ def read_params(rospy: Any) -> NodeParams:
         if f.name != "extra" and rospy.has_param("~" + f.name):
             values[f.name] = rospy.get_param("~" + f.name)
     return NodeParams.from_mapping(values)
+
+
+def _interactive_markers(rospy: Any, live: EditableLiveMapper) -> Any:
+    """Rviz right-click menus (Go To / Delete / Relabel) on ``~artifacts``; see docs/ui.md.
+
+    Parameters: ``~interactive_markers`` (default true), ``~goal_topic``
+    (``/move_base_simple/goal``), ``~goal_standoff`` [m] (0.5), ``~goals_log`` (JSONL path,
+    default: beside ``~output``).
+    """
+    if not rospy.get_param("~interactive_markers", True):
+        return None
+    from pathlib import Path
+
+    from artmap.ros.ros1_goal import Ros1GoalSink
+    from artmap.ros.ros1_interactive import ArtifactMarkerServer
+    from artmap.ui.sinks import GoalLog
+
+    out = Path(live.output)
+    goals_log = rospy.get_param("~goals_log", str(out.with_name(out.stem + ".goals.jsonl")))
+    live.editor.sinks = [Ros1GoalSink(rospy.get_param("~goal_topic", "/move_base_simple/goal")),
+                         GoalLog(goals_log)]  # fmt: skip
+    live.editor.standoff = float(rospy.get_param("~goal_standoff", 0.5))
+    return ArtifactMarkerServer(live.editor, topic_ns=rospy.get_name() + "/artifacts")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -45,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
 
     rospy.init_node("artmap", argv=argv)
     params = read_params(rospy)
-    live = LiveMapper(params)
+    live = EditableLiveMapper(params)  # a LiveMapper whose map Rviz can edit (~interactive_markers)
 
     rospy.Subscriber("/tf", TFMessage, lambda m: live.add_tf(m), queue_size=100)
     rospy.Subscriber("/tf_static", TFMessage, lambda m: live.add_tf(m, static=True), queue_size=100)
@@ -101,6 +127,10 @@ def main(argv: list[str] | None = None) -> int:
 
     rospy.Service("~reload_classes", Trigger, reload_classes)
     rospy.Service("~save", Trigger, save)
+    markers_server = _interactive_markers(rospy, live)
+    if markers_server is not None:
+        rospy.Timer(rospy.Duration(1.0 / max(params.markers_rate_hz, 0.01)),
+                    lambda _e: markers_server.refresh())  # fmt: skip
 
     def on_shutdown() -> None:
         path = live.shutdown()

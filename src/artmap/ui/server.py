@@ -1,0 +1,249 @@
+"""The web UI: a FastAPI app around one :class:`~artmap.ui.editor.MapEditor`, plus a static page.
+
+API (JSON; errors are ``{"error": "...", "kind": "..."}`` with a fitting status):
+
+- ``GET /api/state``: artifacts, tombstones, classes, goals sent, revision (also the ETag).
+- ``GET /api/occupancy.png``: the rendered occupancy map (404 without one).
+- ``POST /api/artifacts/{id}/goto`` ``{"standoff"?, "by"?}``: send the Go To goal.
+- ``POST /api/artifacts/{id}/delete|relabel|restore`` ``{"rev", "by"?, "reason"?, "class"?}``:
+  edits; ``rev`` (or an ``If-Match`` header) is the revision the page shows, and a stale one
+  gets 409 Conflict instead of overwriting another tab's change.
+- ``POST /api/save``, ``POST /api/reload``.
+
+Security: the server binds 127.0.0.1 by default and then only answers requests
+whose ``Host`` is a loopback name (against DNS rebinding); on any other address
+a token is required (``Authorization: Bearer T`` or ``X-Artmap-Token``, checked
+on every ``/api`` request). State-changing requests must be ``application/json``
+(so a cross-site form cannot send them) and same-origin when they carry an
+``Origin``. No request ever names a file: the editor only opens the map it was
+started with.
+"""
+
+import hmac
+import ipaddress
+import logging
+import threading
+from contextlib import asynccontextmanager
+from pathlib import Path
+from typing import Any
+from urllib.parse import urlsplit
+
+from artmap.errors import ArtmapError, require
+from artmap.ui.editor import EditorError, MapEditor, snapshot
+from artmap.ui.occupancy import OccupancyGrid
+
+log = logging.getLogger("artmap.ui")
+
+STATIC = Path(__file__).with_name("static")
+LOOPBACK_NAMES = {"localhost", "127.0.0.1", "::1", "[::1]"}
+
+
+def is_loopback(host: str) -> bool:
+    if host in LOOPBACK_NAMES:
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False
+
+
+def create_app(
+    editor: Any,
+    *,
+    occupancy: OccupancyGrid | None = None,
+    occupancy_error: str = "",
+    token: str | None = None,
+    loopback_only: bool = True,
+) -> Any:
+    """The ASGI app. ``loopback_only``: refuse requests whose Host is not a loopback name."""
+    require("fastapi", "ui")
+    from fastapi import FastAPI, Request
+    from fastapi.exceptions import RequestValidationError
+    from fastapi.responses import FileResponse, JSONResponse, Response
+    from fastapi.staticfiles import StaticFiles
+    from pydantic import BaseModel, ConfigDict, Field
+
+    class _Body(BaseModel):
+        model_config = ConfigDict(extra="forbid", populate_by_name=True)
+        rev: str | None = None
+        by: str = ""
+
+    class GotoBody(_Body):
+        standoff: float | None = None
+
+    class DeleteBody(_Body):
+        reason: str = ""
+
+    class RelabelBody(_Body):
+        class_: str = Field(alias="class")
+
+    @asynccontextmanager
+    async def lifespan(_app: Any) -> Any:
+        yield
+        try:  # save on close
+            editor.close()
+        except ArtmapError as exc:
+            log.error("could not save on close: %s", exc)
+
+    app = FastAPI(title="artmap ui", lifespan=lifespan, docs_url=None, redoc_url=None,
+                  openapi_url=None)  # fmt: skip
+    app.state.editor = editor
+
+    def error(status: int, message: str, kind: str) -> Any:
+        return JSONResponse({"error": message, "kind": kind}, status_code=status)
+
+    @app.middleware("http")
+    async def guard(request: Request, call_next: Any) -> Any:
+        host = urlsplit("//" + request.headers.get("host", "")).hostname or ""
+        if loopback_only and not is_loopback(host):
+            log.warning("refused a request for Host %r (serving loopback only)", host)
+            return error(403, f"this server only answers on loopback addresses, not {host!r}",
+                         "forbidden")  # fmt: skip
+        path = request.url.path
+        if path.startswith("/api/"):
+            if token is not None:
+                given = request.headers.get("x-artmap-token", "")
+                auth = request.headers.get("authorization", "")
+                if auth.lower().startswith("bearer "):
+                    given = auth[7:].strip()
+                if not hmac.compare_digest(given.encode(), token.encode()):
+                    log.warning("refused %s %s: missing or wrong token", request.method, path)
+                    return error(401, "missing or wrong token (open the page as /?token=...)",
+                                 "unauthorized")  # fmt: skip
+            if request.method == "POST":
+                ctype = request.headers.get("content-type", "").split(";")[0].strip().lower()
+                if ctype != "application/json":
+                    return error(415, "send JSON (Content-Type: application/json)", "bad-request")
+                origin = request.headers.get("origin")
+                if origin and urlsplit(origin).netloc != request.headers.get("host"):
+                    log.warning("refused a cross-origin %s from %s", path, origin)
+                    return error(403, f"cross-origin request from {origin} refused", "forbidden")
+        return await call_next(request)
+
+    @app.exception_handler(EditorError)
+    async def on_editor_error(request: Request, exc: EditorError) -> Any:
+        log.error("%s %s: %s", request.method, request.url.path, exc)
+        kind = {404: "not-found", 409: "conflict", 503: "unavailable"}.get(
+            exc.status, "bad-request"
+        )
+        return error(exc.status, str(exc), kind)
+
+    @app.exception_handler(ArtmapError)
+    async def on_artmap_error(request: Request, exc: ArtmapError) -> Any:
+        log.error("%s %s: %s", request.method, request.url.path, exc)
+        return error(400, str(exc), "bad-request")
+
+    @app.exception_handler(RequestValidationError)
+    async def on_invalid(request: Request, exc: RequestValidationError) -> Any:
+        parts = []
+        for e in exc.errors()[:3]:
+            loc = ".".join(str(x) for x in e.get("loc", ()) if x != "body")
+            parts.append(f"{loc}: {e.get('msg')}")
+        msg = "invalid request: " + "; ".join(parts)
+        log.error("%s %s: %s", request.method, request.url.path, msg)
+        return error(422, msg, "bad-request")
+
+    def rev_of(body: _Body, request: Request) -> str:
+        rev = body.rev or request.headers.get("if-match", "").strip().strip('"') or None
+        if rev is None:
+            raise _NeedsRevision()
+        return rev
+
+    class _NeedsRevision(EditorError):
+        status = 428
+
+        def __init__(self) -> None:
+            super().__init__("send the revision you edited ('rev' or If-Match)")
+
+    def state_response(request: Request | None = None, **extra: Any) -> Any:
+        data = snapshot(editor)
+        data["occupancy"] = occupancy.info() if occupancy is not None else None
+        data["occupancy_error"] = occupancy_error
+        data.update(extra)
+        etag = f'"{data["revision"]}"'
+        if request is not None and request.headers.get("if-none-match") == etag and not extra:
+            return Response(status_code=304, headers={"ETag": etag})
+        return JSONResponse(data, headers={"ETag": etag, "Cache-Control": "no-store"})
+
+    @app.get("/")
+    def index() -> Any:
+        return FileResponse(STATIC / "index.html", headers={"Cache-Control": "no-store"})
+
+    app.mount("/static", StaticFiles(directory=STATIC), name="static")
+
+    @app.get("/api/state")
+    def state(request: Request) -> Any:
+        return state_response(request)
+
+    @app.get("/api/occupancy.png")
+    def occupancy_png() -> Any:
+        if occupancy is None:
+            return error(404, occupancy_error or "no occupancy map was given (--map)", "not-found")
+        return Response(occupancy.png, media_type="image/png")
+
+    @app.post("/api/artifacts/{artifact_id}/goto")
+    def goto(artifact_id: int, body: GotoBody) -> Any:
+        record = editor.goto(artifact_id, standoff=body.standoff, by=body.by)
+        return JSONResponse({"goal": record.to_dict()})
+
+    @app.post("/api/artifacts/{artifact_id}/delete")
+    def delete(artifact_id: int, body: DeleteBody, request: Request) -> Any:
+        warning = editor.delete(artifact_id, by=body.by, reason=body.reason,
+                                expected_rev=rev_of(body, request))  # fmt: skip
+        return state_response(message=f"deleted artifact {artifact_id}", warning=warning)
+
+    @app.post("/api/artifacts/{artifact_id}/relabel")
+    def relabel(artifact_id: int, body: RelabelBody, request: Request) -> Any:
+        warning = editor.relabel(artifact_id, body.class_, by=body.by,
+                                 expected_rev=rev_of(body, request))  # fmt: skip
+        return state_response(message=f"artifact {artifact_id} is now {body.class_.strip()!r}",
+                              warning=warning)  # fmt: skip
+
+    @app.post("/api/artifacts/{artifact_id}/restore")
+    def restore(artifact_id: int, body: _Body, request: Request) -> Any:
+        warning = editor.restore(artifact_id, by=body.by, expected_rev=rev_of(body, request))
+        return state_response(message=f"restored artifact {artifact_id}", warning=warning)
+
+    @app.post("/api/save")
+    def save() -> Any:
+        wrote = editor.save()
+        return state_response(message="saved" if wrote else "no unsaved changes")
+
+    @app.post("/api/reload")
+    def reload() -> Any:
+        if isinstance(editor, MapEditor):
+            editor.reload()
+        return state_response(message="reloaded from disk")
+
+    return app
+
+
+class ThreadedServer:
+    """uvicorn in a background thread (tests, and ``artmap ui --rviz``)."""
+
+    def __init__(self, app: Any, host: str = "127.0.0.1", port: int = 0) -> None:
+        uvicorn = require("uvicorn", "ui")
+        config = uvicorn.Config(app, host=host, port=port, log_level="warning", lifespan="on")  # type: ignore[attr-defined]
+        self.server = uvicorn.Server(config)  # type: ignore[attr-defined]
+        self.thread = threading.Thread(target=self.server.run, name="artmap-ui", daemon=True)
+
+    def start(self, timeout: float = 10.0) -> "ThreadedServer":
+        import time
+
+        self.thread.start()
+        deadline = time.monotonic() + timeout
+        while not self.server.started:
+            if time.monotonic() > deadline or not self.thread.is_alive():
+                raise ArtmapError("the UI server did not start")
+            time.sleep(0.02)
+        return self
+
+    @property
+    def url(self) -> str:
+        sock = self.server.servers[0].sockets[0]
+        host, port = sock.getsockname()[:2]
+        return f"http://{host}:{port}"
+
+    def stop(self) -> None:
+        self.server.should_exit = True
+        self.thread.join(timeout=10)

@@ -1,0 +1,287 @@
+"""The UI against a real roscore: web Go To on the goal topic, Rviz menu feedback, the live node.
+
+Run by ``test_ros_ui.py`` in a fresh interpreter (rospy allows one node per process, and
+``tests/ros`` already made and shut down one in the main test run); also runnable directly:
+``python -m pytest tests/ui/ros_ui_cases.py``. Skipped when ROS 1 is absent (scripts/ci_ros.sh).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import time
+import warnings
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from artmap.io.map_yaml import load_map
+
+from ._fixtures import EXPECTED_GOALS
+
+
+def _rospy() -> Any:
+    try:
+        from artmap.ros._env import import_rospy
+
+        rospy = import_rospy()
+        import interactive_markers  # noqa: F401
+
+        return rospy
+    except Exception:
+        return None
+
+
+rospy = _rospy()
+pytestmark = [
+    pytest.mark.skipif(
+        rospy is None,
+        reason="ROS 1 (rospy, interactive_markers) is not installed; see scripts/ci_ros.sh",
+    ),
+    pytest.mark.skipif(shutil.which("roscore") is None, reason="roscore is not installed"),
+]
+
+
+def _wait(pred: Any, timeout: float, what: str) -> None:
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        if pred():
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+@pytest.fixture(scope="module")
+def roscore(tmp_path_factory: pytest.TempPathFactory):
+    """roscore on a free port; this process becomes a node (the tests' publisher/subscriber)."""
+    if rospy.core.is_initialized():  # another module's roscore: reuse it
+        yield os.environ["ROS_MASTER_URI"]
+        return
+    home = tmp_path_factory.mktemp("ros_home")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{port}", ROS_HOSTNAME="127.0.0.1",
+               ROS_HOME=str(home), ROS_LOG_DIR=str(home / "log"))  # fmt: skip
+    env.pop("ROS_IP", None)
+    core = subprocess.Popen(["roscore", "-p", str(port)], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.STDOUT, start_new_session=True)  # fmt: skip
+    os.environ.update({k: env[k] for k in ("ROS_MASTER_URI", "ROS_HOSTNAME", "ROS_HOME",
+                                           "ROS_LOG_DIR")})  # fmt: skip
+    import rosgraph
+
+    def up() -> bool:
+        try:
+            rosgraph.Master("/artmap_ui_test").getPid()
+            return True
+        except Exception:
+            return False
+
+    try:
+        _wait(up, 30, "roscore")
+        rospy.init_node("artmap_ui_test", anonymous=True, disable_signals=True)
+        yield env["ROS_MASTER_URI"]
+    finally:
+        rospy.signal_shutdown("test done")
+        os.killpg(core.pid, signal.SIGINT)
+        try:
+            core.wait(15)
+        except subprocess.TimeoutExpired:
+            os.killpg(core.pid, signal.SIGKILL)
+
+
+class Goals:
+    """A subscriber on a goal topic, like move_base."""
+
+    def __init__(self, topic: str) -> None:
+        from geometry_msgs.msg import PoseStamped
+
+        self.got: list[Any] = []
+        self.sub = rospy.Subscriber(topic, PoseStamped, self.got.append)
+
+    def wait(self, n: int) -> Any:
+        _wait(lambda: len(self.got) >= n, 10, f"{n} goal(s)")
+        return self.got[n - 1]
+
+
+def _assert_pose(msg: Any, expected: tuple[float, float, float]) -> None:
+    import math
+
+    x, y, yaw = expected
+    assert msg.header.frame_id == "map"
+    assert (msg.pose.position.x, msg.pose.position.y) == pytest.approx((x, y), abs=1e-9)
+    q = msg.pose.orientation
+    assert (q.x, q.y, q.z, q.w) == pytest.approx((0, 0, math.sin(yaw / 2), math.cos(yaw / 2)))
+
+
+def test_web_goto_reaches_a_subscriber_on_the_goal_topic(roscore, make_editor, files) -> None:
+    from artmap.ros.ros1_goal import Ros1GoalSink
+    from artmap.ui.server import create_app
+    from artmap.ui.sinks import GoalLog
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        from fastapi.testclient import TestClient
+
+    goals = Goals("/move_base_simple/goal")
+    sink = Ros1GoalSink()  # the default topic
+    editor = make_editor(sinks=[sink, GoalLog(files["goals"])])
+    try:
+        _wait(lambda: sink._pub.get_num_connections() > 0, 10, "the subscriber to connect")
+        c = TestClient(create_app(editor), base_url="http://127.0.0.1")
+        r = c.post("/api/artifacts/2/goto", json={})
+        assert r.status_code == 200
+        (d,) = r.json()["goal"]["deliveries"]
+        assert d["sent"] and d["delivered"] is True, d
+        _assert_pose(goals.wait(1), EXPECTED_GOALS[2])
+    finally:
+        goals.sub.unregister()
+        editor.close()
+
+
+def _menu_click(pub: Any, marker: str, entry: int) -> None:
+    from visualization_msgs.msg import InteractiveMarkerFeedback
+
+    fb = InteractiveMarkerFeedback()
+    fb.client_id = "/rviz/InteractiveMarkers"
+    fb.marker_name = marker
+    fb.control_name = "menu"
+    fb.event_type = InteractiveMarkerFeedback.MENU_SELECT
+    fb.menu_entry_id = entry
+    fb.header.frame_id = "map"
+    pub.publish(fb)
+
+
+class RvizClient:
+    """What Rviz does: read the markers and menus from update_full/update, send feedback."""
+
+    def __init__(self, ns: str) -> None:
+        from visualization_msgs.msg import (
+            InteractiveMarkerFeedback,
+            InteractiveMarkerInit,
+            InteractiveMarkerUpdate,
+        )
+
+        self.markers: dict[str, Any] = {}
+        self.ready_at = 0.0
+        self.erased: list[str] = []
+        self.init = rospy.Subscriber(ns + "/update_full", InteractiveMarkerInit, self._init)
+        self.update = rospy.Subscriber(ns + "/update", InteractiveMarkerUpdate, self._update)
+        self.feedback = rospy.Publisher(ns + "/feedback", InteractiveMarkerFeedback, queue_size=10)
+
+    def _init(self, msg: Any) -> None:
+        # interactive_markers ignores a client's feedback for 1 s after it created the marker
+        # (its rule against two clients fighting over one marker), as a person would not click
+        self.ready_at = max(self.ready_at, time.time() + 1.1) if not self.markers else self.ready_at
+        self.markers.update({m.name: m for m in msg.markers})
+
+    def _update(self, msg: Any) -> None:
+        self.markers.update({m.name: m for m in msg.markers})
+        for name in msg.erases:
+            self.markers.pop(name, None)
+            self.erased.append(name)
+
+    def entry(self, marker: str, title: str) -> int:
+        return next(e.id for e in self.markers[marker].menu_entries if e.title == title)
+
+    def click(self, marker: str, title: str) -> None:
+        time.sleep(max(0.0, self.ready_at - time.time()))
+        _menu_click(self.feedback, marker, self.entry(marker, title))
+
+    def close(self) -> None:
+        self.init.unregister()
+        self.update.unregister()
+        self.feedback.unregister()
+
+
+def test_rviz_menu_feedback_goes_to_deletes_and_relabels(roscore, make_editor, files) -> None:
+    from artmap.ros.ros1_goal import Ros1GoalSink
+    from artmap.ros.ros1_interactive import ArtifactMarkerServer
+    from artmap.ui.sinks import GoalLog
+
+    goals = Goals("/ui_test/goal")
+    sink = Ros1GoalSink("/ui_test/goal")
+    editor = make_editor(sinks=[sink, GoalLog(files["goals"])])
+    server = ArtifactMarkerServer(editor, topic_ns="/artmap_ui_test", user="rviz-op")
+    rviz = RvizClient("/artmap_ui_test")
+    try:
+        _wait(lambda: {"artifact_1", "artifact_2", "artifact_3"} <= set(rviz.markers), 10,
+              "the interactive markers")  # fmt: skip
+        m1 = rviz.markers["artifact_1"]
+        titles = [e.title for e in m1.menu_entries]
+        assert titles[:3] == ["Go To", "Delete", "Relabel"]
+        assert {"chair", "couch", "person", "plant"} <= set(titles[3:])
+        assert m1.description == "chair #1" and m1.header.frame_id == "map"
+        assert m1.controls[0].interaction_mode == m1.controls[0].MENU
+        _wait(lambda: sink._pub.get_num_connections() > 0 and
+              rviz.feedback.get_num_connections() > 0, 10, "connections")  # fmt: skip
+
+        rviz.click("artifact_1", "Go To")
+        _assert_pose(goals.wait(1), EXPECTED_GOALS[1])
+        assert GoalLog(files["goals"]).read()[0]["requested_by"] == "rviz-op"
+
+        rviz.click("artifact_3", "Delete")
+        _wait(lambda: load_map(files["artifacts"]).get(3) is None, 10, "the delete on disk")
+        stone = next(t for t in load_map(files["artifacts"]).tombstones if t.id == 3)
+        assert (stone.class_name, stone.deleted_by) == ("person", "rviz-op")
+        _wait(lambda: "artifact_3" in rviz.erased, 10, "the marker to disappear in Rviz")
+
+        rviz.click("artifact_2", "couch")  # Relabel > couch
+        _wait(lambda: load_map(files["artifacts"]).get(2).class_name == "couch", 10, "relabel")
+        _wait(lambda: rviz.markers["artifact_2"].description == "couch #2", 10, "new label")
+        assert Path(str(files["artifacts"]) + "~").exists()  # the backup of the previous version
+    finally:
+        rviz.close()
+        goals.sub.unregister()
+        server.shutdown()
+        editor.close()
+
+
+def test_live_node_map_edited_from_rviz(roscore, tmp_path) -> None:
+    pytest.importorskip("rosbags")
+    from artmap.io.recording import InstanceIdSegmenter
+    from artmap.ros.live import NodeParams
+    from artmap.ros.live_edit import EditableLiveMapper
+    from artmap.ros.ros1_interactive import ArtifactMarkerServer
+    from artmap.ui.sinks import GoalLog
+    from tests.ros._frames import frame_messages, render
+
+    out = tmp_path / "live.yaml"
+    params = NodeParams(segmenter="instance-ids", output=str(out), checkpoint_every_s=0.2)
+    live = EditableLiveMapper(params, segmenter=InstanceIdSegmenter(), user="op",
+                              sinks=[GoalLog(tmp_path / "goals.jsonl")])  # fmt: skip
+    for r in render(12):
+        msgs = frame_messages(r)
+        live.add_tf(msgs["tf_static"], static=True)
+        live.add_tf(msgs["tf"])
+        live.set_camera_info(msgs["camera_info"])
+        live.set_labels(msgs["labels"].data)
+        live.submit(msgs["ids"], msgs["depth"], msgs["lidar"])
+        time.sleep(0.08)
+    _wait(lambda: len(live.stable_artifacts()) >= 2, 10, "stable artifacts")
+    server = ArtifactMarkerServer(live.editor, topic_ns="/artmap_live_test", user="rviz")
+    rviz = RvizClient("/artmap_live_test")
+    try:
+        names = {f"artifact_{a.id}" for a in live.stable_artifacts()}
+        _wait(lambda: names <= set(rviz.markers), 10, "the live markers")
+        _wait(lambda: rviz.feedback.get_num_connections() > 0, 10, "the feedback connection")
+        victim, other = sorted(live.stable_artifacts(), key=lambda a: a.id)[:2]
+        rviz.click(f"artifact_{victim.id}", "Delete")
+        _wait(lambda: victim.id not in {a.id for a in live.stable_artifacts()}, 10, "delete")
+        assert not any(m.id == victim.id and m.ns == "stable" for m in live.markers())
+        rviz.click(f"artifact_{other.id}", "Go To")
+        _wait(lambda: len(live.editor.goals) == 1, 10, "the goal")
+        g = live.editor.goals[0].goal
+        assert g.artifact_id == other.id
+        path = live.shutdown()
+    finally:
+        rviz.close()
+        server.shutdown()
+    m = load_map(path)
+    assert victim.id not in {a.id for a in m.artifacts}
+    stone = next(t for t in m.tombstones if t.id == victim.id)
+    assert stone.deleted_by == "rviz" and stone.class_name == victim.class_name
