@@ -1,0 +1,202 @@
+"""Ground-truth files: the objects of a scene (class, centroid, real radius) and, optionally,
+the walls and the robot path for pictures.
+
+Schema (YAML, ``docs/evaluation.md``)::
+
+    artmap_ground_truth: 1        # optional
+    frame_id: map
+    objects:
+      - {id: 1, class: couch, position: [x, y, z], radius: 1.1,
+         size: [0.9, 2.0, 0.85], yaw: 0.3,           # optional
+         detections: 12, detected_range: [2.1, 9.8]}  # optional, from the simulator
+    walls: [{from: [x, y], to: [x, y], thickness: 0.1}]   # optional
+    floor: {min: [x, y], max: [x, y]}                     # optional
+    trajectory: [[x, y], ...]                             # optional
+
+``artmap example`` output (id / class / position / radius) is a valid file.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from artmap.eval.errors import EvaluationError
+from artmap.io.atomic import atomic_write_text
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", populate_by_name=True)
+
+
+class _Obj(_Strict):
+    id: int | None = Field(None, ge=0)
+    class_: str = Field(alias="class", min_length=1)
+    position: tuple[float, float, float]
+    radius: float = Field(gt=0)
+    size: tuple[float, float, float] | None = None
+    yaw: float = 0.0
+    detections: int | None = Field(None, ge=0)
+    detected_range: tuple[float, float] | None = None
+
+    @field_validator("position")
+    @classmethod
+    def _finite(cls, v: tuple[float, float, float]) -> tuple[float, float, float]:
+        if not all(math.isfinite(x) for x in v):
+            raise ValueError("must be finite")
+        return v
+
+
+class _Wall(_Strict):
+    from_: tuple[float, float] = Field(alias="from")
+    to: tuple[float, float]
+    thickness: float = Field(0.1, ge=0)
+
+
+class _Floor(_Strict):
+    min: tuple[float, float]
+    max: tuple[float, float]
+
+
+class _File(_Strict):
+    artmap_ground_truth: int | None = None
+    frame_id: str = "map"
+    world: str | None = None
+    seed: int | None = None
+    objects: list[_Obj]
+    walls: list[_Wall] = Field(default_factory=list)
+    obstacles: list[dict[str, Any]] = Field(default_factory=list)
+    floor: _Floor | None = None
+    trajectory: list[tuple[float, float]] = Field(default_factory=list)
+
+
+@dataclass(frozen=True, slots=True)
+class GroundTruthObject:
+    """One real object: id, class, centroid (3,) [m], real radius [m] and extras."""
+
+    id: int
+    class_name: str
+    position: tuple[float, float, float]
+    radius: float
+    size: tuple[float, float, float] | None = None
+    yaw: float = 0.0
+    detections: int | None = None
+    detected_range: tuple[float, float] | None = None
+
+
+@dataclass(frozen=True)
+class GroundTruth:
+    """The objects of a scene, plus optional walls / floor / trajectory for pictures."""
+
+    objects: tuple[GroundTruthObject, ...]
+    frame_id: str = "map"
+    world: str | None = None
+    seed: int | None = None
+    walls: tuple[tuple[tuple[float, float], tuple[float, float], float], ...] = ()
+    obstacles: tuple[dict[str, Any], ...] = ()
+    floor: tuple[tuple[float, float], tuple[float, float]] | None = None
+    trajectory: np.ndarray = field(default_factory=lambda: np.empty((0, 2)))
+
+    def to_dict(self) -> dict[str, Any]:
+        objs = []
+        for o in self.objects:
+            d: dict[str, Any] = {
+                "id": o.id,
+                "class": o.class_name,
+                "position": [round(float(x), 4) for x in o.position],
+                "radius": round(float(o.radius), 4),
+            }
+            if o.size is not None:
+                d["size"] = [round(float(x), 4) for x in o.size]
+                d["yaw"] = round(float(o.yaw), 4)
+            if o.detections is not None:
+                d["detections"] = int(o.detections)
+            if o.detected_range is not None:
+                d["detected_range"] = [round(float(x), 3) for x in o.detected_range]
+            objs.append(d)
+        out: dict[str, Any] = {"artmap_ground_truth": 1, "frame_id": self.frame_id}
+        if self.world is not None:
+            out["world"] = self.world
+        if self.seed is not None:
+            out["seed"] = self.seed
+        out["objects"] = objs
+        if self.walls:
+            out["walls"] = [
+                {"from": list(a), "to": list(b), "thickness": t} for a, b, t in self.walls
+            ]
+        if self.obstacles:
+            out["obstacles"] = list(self.obstacles)
+        if self.floor is not None:
+            out["floor"] = {"min": list(self.floor[0]), "max": list(self.floor[1])}
+        if len(self.trajectory):
+            out["trajectory"] = [
+                [round(float(x), 3), round(float(y), 3)] for x, y in self.trajectory
+            ]
+        return out
+
+
+def ground_truth_from_dict(data: Any, source: str = "<data>") -> GroundTruth:
+    """Validate plain data; raises :class:`EvaluationError` naming the bad field."""
+    if not isinstance(data, dict):
+        raise EvaluationError(f"{source}: the top level must be a mapping with 'objects'")
+    try:
+        f = _File.model_validate(data)
+    except ValidationError as exc:
+        parts = []
+        for err in exc.errors()[:5]:
+            loc = ""
+            for p in err["loc"]:
+                loc += f"[{p}]" if isinstance(p, int) else (f".{p}" if loc else str(p))
+            parts.append(f"{loc or '<root>'}: {err['msg']}")
+        raise EvaluationError(f"{source}: invalid ground truth: " + "; ".join(parts)) from None
+    objects = tuple(
+        GroundTruthObject(
+            id=o.id if o.id is not None else i + 1,
+            class_name=o.class_,
+            position=o.position,
+            radius=o.radius,
+            size=o.size,
+            yaw=o.yaw,
+            detections=o.detections,
+            detected_range=o.detected_range,
+        )
+        for i, o in enumerate(f.objects)
+    )
+    return GroundTruth(
+        objects=objects,
+        frame_id=f.frame_id,
+        world=f.world,
+        seed=f.seed,
+        walls=tuple((w.from_, w.to, w.thickness) for w in f.walls),
+        obstacles=tuple(f.obstacles),
+        floor=None if f.floor is None else (f.floor.min, f.floor.max),
+        trajectory=np.asarray(f.trajectory, dtype=np.float64).reshape(-1, 2),
+    )
+
+
+def load_ground_truth(path: str | Path) -> GroundTruth:
+    """Read a ground-truth YAML file."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise EvaluationError(f"cannot read ground truth {p}: {exc.strerror or exc}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise EvaluationError(f"{p}: not valid YAML: {exc}") from None
+    return ground_truth_from_dict(data, str(p))
+
+
+def save_ground_truth(gt: GroundTruth, path: str | Path) -> Path:
+    """Write a ground-truth file atomically."""
+    text = "# artmap ground truth; schema: docs/evaluation.md\n" + yaml.safe_dump(
+        gt.to_dict(), sort_keys=False, default_flow_style=None
+    )
+    return atomic_write_text(path, text)

@@ -1,0 +1,262 @@
+"""The paper's evaluation protocol (Section IV) on one map, and aggregated over runs.
+
+An object is *found* when an artifact of its class lies within the object's
+real radius. Each artifact gets one outcome:
+
+* ``correct``: matched one-to-one to a found object (the assignment maximises
+  the number of matches, then minimises the total distance);
+* ``duplicate``: within the radius of an object of its class that another
+  artifact already matched;
+* ``wrong_classification``: within the radius of an object, but of another class;
+* ``wrong_localization``: within no object's radius (including false positives
+  in empty space).
+
+Distances are measured in the floor plane (``metric="xy"``, default: maps are
+2-dmat plans and the paper's final merge is on the XY plane) or in 3-dmat (``"xyz"``).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from artmap.core.types import Artifact
+from artmap.eval.errors import EvaluationError
+from artmap.eval.groundtruth import GroundTruth
+
+Metric = Literal["xy", "xyz"]
+
+
+class Outcome(enum.StrEnum):
+    """What an artifact is, by the paper's categories (Table I)."""
+
+    CORRECT = "correct"
+    DUPLICATE = "duplicate"
+    WRONG_LOCALIZATION = "wrong_localization"
+    WRONG_CLASSIFICATION = "wrong_classification"
+
+
+@dataclass(frozen=True, slots=True)
+class ArtifactOutcome:
+    """One artifact's outcome; ``object_id`` is its matched / nearest object (None: none)."""
+
+    artifact_id: int
+    class_name: str
+    position: tuple[float, float, float]
+    outcome: Outcome
+    object_id: int | None
+    distance: float  # to object_id [m] (inf when None)
+
+
+def _percent(num: int, den: int) -> float:
+    return 100.0 * num / den if den else math.nan
+
+
+@dataclass(frozen=True)
+class RunEvaluation:
+    """The evaluation of one map (or an aggregate of several: ``runs > 1``)."""
+
+    name: str
+    objects: int
+    artifacts: int
+    counts: dict[str, int]
+    found: int
+    objects_by_class: dict[str, int]
+    found_by_class: dict[str, int]
+    localization_errors: tuple[float, ...]
+    nearest: float | None = None
+    farthest: float | None = None
+    seen_objects: int | None = None
+    metric: str = "xy"
+    runs: int = 1
+    outcomes: tuple[ArtifactOutcome, ...] = ()
+    object_found: dict[int, bool] = field(default_factory=dict)
+
+    @property
+    def found_pct(self) -> float:
+        """Found objects over all objects [%]."""
+        return _percent(self.found, self.objects)
+
+    @property
+    def correct_pct(self) -> float:
+        """Correct artifacts over all artifacts (detections) [%]."""
+        return _percent(self.counts[Outcome.CORRECT], self.artifacts)
+
+    @property
+    def median_error(self) -> float:
+        e = self.localization_errors
+        return float(np.median(e)) if e else math.nan
+
+    @property
+    def p90_error(self) -> float:
+        e = self.localization_errors
+        return float(np.percentile(e, 90)) if e else math.nan
+
+    def to_dict(self, *, details: bool = True) -> dict[str, Any]:
+        """Plain JSON-able data."""
+
+        def num(x: float | None) -> float | None:
+            return None if x is None or not math.isfinite(x) else round(float(x), 4)
+
+        d: dict[str, Any] = {
+            "name": self.name,
+            "runs": self.runs,
+            "metric": self.metric,
+            "objects": self.objects,
+            "artifacts": self.artifacts,
+            "found": self.found,
+            "found_pct": num(self.found_pct),
+            "correct_pct": num(self.correct_pct),
+            "counts": dict(self.counts),
+            "objects_by_class": dict(self.objects_by_class),
+            "found_by_class": dict(self.found_by_class),
+            "seen_objects": self.seen_objects,
+            "localization_error_median": num(self.median_error),
+            "localization_error_p90": num(self.p90_error),
+            "nearest_correct_distance": num(self.nearest),
+            "farthest_correct_distance": num(self.farthest),
+        }
+        if details:
+            d["artifacts_detail"] = [
+                {
+                    "id": o.artifact_id,
+                    "class": o.class_name,
+                    "position": [round(float(x), 4) for x in o.position],
+                    "outcome": o.outcome.value,
+                    "object": o.object_id,
+                    "distance": num(o.distance),
+                }
+                for o in self.outcomes
+            ]
+            d["objects_found"] = {str(k): v for k, v in self.object_found.items()}
+        return d
+
+
+def _distances(art_pos: np.ndarray, obj_pos: np.ndarray, metric: Metric) -> np.ndarray:
+    k = 2 if metric == "xy" else 3
+    diff = art_pos[:, None, :k] - obj_pos[None, :, :k]
+    return np.sqrt((diff**2).sum(axis=-1))
+
+
+def evaluate(
+    artifacts: Sequence[Artifact], gt: GroundTruth, *, metric: Metric = "xy", name: str = ""
+) -> RunEvaluation:
+    """Classify every artifact of a map against the ground truth (see the module docstring)."""
+    if metric not in ("xy", "xyz"):
+        raise EvaluationError(f"metric: expected 'xy' or 'xyz', got {metric!r}")
+    objs = gt.objects
+    n_a, n_o = len(artifacts), len(objs)
+    a_pos = np.array([np.asarray(a.position, dtype=float) for a in artifacts]).reshape(n_a, 3)
+    o_pos = np.array([o.position for o in objs], dtype=float).reshape(n_o, 3)
+    radii = np.array([o.radius for o in objs], dtype=float)
+    a_cls = np.array([a.class_name for a in artifacts], dtype=object)
+    o_cls = np.array([o.class_name for o in objs], dtype=object)
+    dmat = _distances(a_pos, o_pos, metric) if n_a and n_o else np.zeros((n_a, n_o))
+    inside = dmat < radii[None, :]
+    same = a_cls[:, None] == o_cls[None, :] if n_a and n_o else np.zeros((n_a, n_o), bool)
+    valid = inside & same
+    match_of_art: dict[int, int] = {}
+    if valid.any():
+        big = 1.0 + float(dmat[valid].sum())  # an invalid pair costs more than all valid ones
+        cost = np.where(valid, dmat, big * (n_a + n_o))
+        rows, cols = linear_sum_assignment(cost)
+        for r, c in zip(rows, cols, strict=True):
+            if valid[r, c]:
+                match_of_art[int(r)] = int(c)
+    matched_objects = set(match_of_art.values())
+    outcomes = []
+    counts = {o.value: 0 for o in Outcome}
+    errors = []
+    for i, a in enumerate(artifacts):
+        pos = tuple(float(x) for x in a_pos[i])
+        if i in match_of_art:
+            j = match_of_art[i]
+            out, obj, dist = Outcome.CORRECT, j, float(dmat[i, j])
+            errors.append(dist)
+        elif n_o and valid[i].any():
+            j = int(np.argmin(np.where(valid[i], dmat[i], np.inf)))
+            out, obj, dist = Outcome.DUPLICATE, j, float(dmat[i, j])
+        elif n_o and inside[i].any():
+            j = int(np.argmin(np.where(inside[i], dmat[i], np.inf)))
+            out, obj, dist = Outcome.WRONG_CLASSIFICATION, j, float(dmat[i, j])
+        else:
+            if n_o:
+                row = np.where(same[i], dmat[i], np.inf) if same[i].any() else dmat[i]
+                j = int(np.argmin(row))
+                obj, dist = j, float(row[j])
+            else:
+                obj, dist = None, math.inf
+            out = Outcome.WRONG_LOCALIZATION
+        counts[out.value] += 1
+        outcomes.append(
+            ArtifactOutcome(
+                a.id, a.class_name, pos, out, None if obj is None else objs[obj].id, dist
+            )
+        )
+    by_class: dict[str, int] = {}
+    found_by_class: dict[str, int] = {}
+    for j, o in enumerate(objs):
+        by_class[o.class_name] = by_class.get(o.class_name, 0) + 1
+        found_by_class.setdefault(o.class_name, 0)
+        if j in matched_objects:
+            found_by_class[o.class_name] += 1
+    ranges = [objs[j].detected_range for j in matched_objects if objs[j].detected_range]
+    nearest = min(r[0] for r in ranges) if ranges else None
+    farthest = max(r[1] for r in ranges) if ranges else None
+    seen = None
+    if objs and all(o.detections is not None for o in objs):
+        seen = sum(1 for o in objs if (o.detections or 0) > 0)
+    return RunEvaluation(
+        name=name,
+        objects=n_o,
+        artifacts=n_a,
+        counts=counts,
+        found=len(matched_objects),
+        objects_by_class=dict(sorted(by_class.items())),
+        found_by_class=dict(sorted(found_by_class.items())),
+        localization_errors=tuple(errors),
+        nearest=nearest,
+        farthest=farthest,
+        seen_objects=seen,
+        metric=metric,
+        outcomes=tuple(outcomes),
+        object_found={o.id: j in matched_objects for j, o in enumerate(objs)},
+    )
+
+
+def aggregate(runs: Sequence[RunEvaluation], name: str = "") -> RunEvaluation:
+    """Sum several runs' evaluations (counts, objects, pooled errors, extreme distances)."""
+    if not runs:
+        raise EvaluationError("aggregate: no runs to aggregate")
+    counts = {o.value: sum(r.counts[o.value] for r in runs) for o in Outcome}
+    by_class: dict[str, int] = {}
+    found_by_class: dict[str, int] = {}
+    for r in runs:
+        for k, v in r.objects_by_class.items():
+            by_class[k] = by_class.get(k, 0) + v
+        for k, v in r.found_by_class.items():
+            found_by_class[k] = found_by_class.get(k, 0) + v
+    near = [r.nearest for r in runs if r.nearest is not None]
+    far = [r.farthest for r in runs if r.farthest is not None]
+    seen = [r.seen_objects for r in runs]
+    return RunEvaluation(
+        name=name,
+        objects=sum(r.objects for r in runs),
+        artifacts=sum(r.artifacts for r in runs),
+        counts=counts,
+        found=sum(r.found for r in runs),
+        objects_by_class=dict(sorted(by_class.items())),
+        found_by_class=dict(sorted(found_by_class.items())),
+        localization_errors=tuple(e for r in runs for e in r.localization_errors),
+        nearest=min(near) if near else None,
+        farthest=max(far) if far else None,
+        seen_objects=None if any(s is None for s in seen) else sum(s or 0 for s in seen),
+        metric=runs[0].metric,
+        runs=sum(r.runs for r in runs),
+    )

@@ -1,0 +1,65 @@
+"""Writing a run's outputs: map, ground truth, evaluation (JSON / Markdown), picture, config."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from artmap.config import ArtmapConfig, dump_config
+from artmap.eval.groundtruth import save_ground_truth
+from artmap.eval.metrics import RunEvaluation, evaluate
+from artmap.eval.report import run_markdown, write_json
+from artmap.io.atomic import atomic_write_text
+from artmap.io.map_yaml import save_map
+from artmap.sim.run import RunResult
+
+
+def write_run_files(out: Path, cfg: ArtmapConfig, info: dict[str, Any]) -> None:
+    """``config.yaml`` (effective config) and ``run.json`` (artmap version + run info)."""
+    from artmap import __version__
+
+    atomic_write_text(
+        out / "config.yaml", f"# effective config, artmap {__version__}\n" + dump_config(cfg)
+    )
+    atomic_write_text(
+        out / "run.json", json.dumps({"artmap_version": __version__, **info}, indent=2) + "\n"
+    )
+
+
+def run_info(run: RunResult, setup: str) -> dict[str, Any]:
+    """What ``run.json`` records about a simulation run."""
+    s = run.setups[setup]
+    return {
+        "command": "simulate",
+        "world": run.world.spec.name,
+        "seed": run.world.seed,
+        "profile": run.profile.name,
+        "sensors": setup,
+        "frames": run.frames,
+        "duration_s": round(run.duration_s, 2),
+        "path_length_m": round(run.path_length_m, 2),
+        "timings_s": {k: round(v, 3) for k, v in run.timings.items()},
+        "mapper_stats": s.stats,
+        "sensor_profile": run.profile.model_dump(mode="json"),
+    }
+
+
+def write_setup(
+    out: Path, run: RunResult, setup: str, *, picture: bool = True, metric: str = "xy"
+) -> RunEvaluation:
+    """Write one sensor configuration's outputs into ``out``; returns its evaluation."""
+    out.mkdir(parents=True, exist_ok=True)
+    s = run.setups[setup]
+    save_map(s.map_data, out / "artifacts.yaml")
+    save_ground_truth(run.ground_truth, out / "ground_truth.yaml")
+    name = f"{run.world.spec.name} seed {run.world.seed}, {run.profile.name}, {setup}"
+    ev = evaluate(s.artifacts, run.ground_truth, metric=metric, name=name)  # type: ignore[arg-type]
+    write_json(out / "evaluation.json", ev.to_dict())
+    atomic_write_text(out / "report.md", run_markdown(ev, name))
+    if picture:
+        from artmap.eval.plots import map_png
+
+        map_png(out / "map.png", run.ground_truth, ev, title=name)
+    write_run_files(out, s.config, run_info(run, setup))
+    return ev

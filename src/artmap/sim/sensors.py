@@ -1,0 +1,280 @@
+"""Ray-cast sensors over triangle meshes (Open3D / Embree): RGB-D camera and lidar.
+
+:class:`Scene` holds the world's meshes in an ``o3d.t.geometry.RaycastingScene``;
+one cast gives the hit distance and the geometry id of every ray, which maps
+to the instance id (0 background, >= 1 objects). :class:`Camera` renders
+depth + instance ids (+ optional flat RGB) and applies the profile's depth
+noise; :class:`Lidar` renders a scan with the object id of every return.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from scipy import ndimage
+
+from artmap.core.types import CameraIntrinsics, FloatArray
+from artmap.errors import require
+from artmap.sim.profile import CameraModel, LidarModel
+from artmap.sim.shapes import box_mesh, object_mesh
+from artmap.sim.world import WorldInstance, wall_rect
+
+IntArray = npt.NDArray[np.int32]
+
+#: camera optical axes in the camera body frame (x forward, y left, z up)
+R_BODY_OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+
+
+def rpy_matrix(roll: float, pitch: float, yaw: float) -> FloatArray:
+    """R = Rz(yaw) Ry(pitch) Rx(roll) [rad]."""
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    Rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    Ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    Rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    return Rz @ Ry @ Rx
+
+
+def make_transform(R: FloatArray, t: Any) -> FloatArray:
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = t
+    return T
+
+
+class Scene:
+    """The ray-casting scene of a world instance.
+
+    Args:
+        world: the instance (walls, obstacles, floor, objects).
+        nthreads: ray-casting threads (0: all cores).
+    """
+
+    def __init__(self, world: WorldInstance, nthreads: int = 0) -> None:
+        o3d: Any = require("open3d", "sim")
+        self._o3d = o3d
+        self.nthreads = nthreads
+        self.scene = o3d.t.geometry.RaycastingScene()
+        ids: list[int] = []
+        spec = world.spec
+        f = spec.floor
+        floor = box_mesh(
+            (0.5 * (f.min[0] + f.max[0]), 0.5 * (f.min[1] + f.max[1]), -0.05),
+            (f.max[0] - f.min[0], f.max[1] - f.min[1], 0.1),
+            0.0,
+        )
+        self._add(floor, 0, ids)
+        for w in spec.walls:
+            r = wall_rect(w)
+            self._add(
+                box_mesh((r.cx, r.cy, w.height / 2), (2 * r.hx, 2 * r.hy, w.height), r.yaw), 0, ids
+            )
+        for o in spec.obstacles:
+            self._add(
+                box_mesh((o.position[0], o.position[1], o.size[2] / 2), o.size, o.yaw), 0, ids
+            )
+        for obj in world.objects:
+            self._add(object_mesh(obj.class_name, obj.size, obj.position, obj.yaw), obj.id, ids)
+        self._instance_of_geometry = np.asarray(ids, dtype=np.int32)
+
+    def _add(self, mesh: Any, instance: int, ids: list[int]) -> None:
+        gid = self.scene.add_triangles(self._o3d.t.geometry.TriangleMesh.from_legacy(mesh))
+        assert gid == len(ids)
+        ids.append(instance)
+
+    def cast(self, origins: FloatArray, directions: FloatArray) -> tuple[FloatArray, IntArray]:
+        """Cast rays (N, 3) + (N, 3) [map frame]; directions need not be unit.
+
+        Returns:
+            (t, ids): (N,) hit parameter (hit point = o + t d; inf: no hit) and
+            (N,) instance id (-1: no hit, 0: background, >= 1: object).
+        """
+        rays = np.empty((len(directions), 6), dtype=np.float32)
+        rays[:, :3] = origins
+        rays[:, 3:] = directions
+        return self.cast_rays(rays)
+
+    def cast_rays(self, rays: npt.NDArray[np.float32]) -> tuple[FloatArray, IntArray]:
+        """Like :meth:`cast` for a prepared (N, 6) float32 array of origins and directions."""
+        ans = self.scene.cast_rays(self._o3d.core.Tensor.from_numpy(rays), nthreads=self.nthreads)
+        t = ans["t_hit"].numpy()
+        g = ans["geometry_ids"].numpy()
+        hit = np.isfinite(t)
+        ids = np.full(len(t), -1, dtype=np.int32)
+        ids[hit] = self._instance_of_geometry[g[hit]]
+        return t, ids
+
+
+# ----------------------------------------------------------------------------- camera
+
+
+#: flat colours per class for the optional RGB image
+PALETTE = {
+    "background": (170, 170, 160),
+    "floor": (120, 110, 100),
+    "person": (220, 60, 60),
+    "couch": (60, 90, 200),
+    "vase": (230, 180, 40),
+    "plant": (50, 170, 70),
+    "chair": (150, 80, 170),
+}
+
+
+@dataclass
+class CameraImage:
+    """One rendered camera frame: noisy depth [m, 0 = none], true instance ids, optional RGB."""
+
+    depth: npt.NDArray[np.float32]
+    ids: IntArray
+    true_depth: npt.NDArray[np.float32]
+    rgb: npt.NDArray[np.uint8] | None = None
+
+
+class Camera:
+    """A pinhole RGB-D camera with the profile's depth noise model."""
+
+    def __init__(self, model: CameraModel) -> None:
+        self.model = model
+        m = model
+        self.intrinsics = CameraIntrinsics(
+            m.fx, m.fy, (m.width - 1) / 2, (m.height - 1) / 2, m.width, m.height
+        )
+        K = self.intrinsics
+        v, u = np.mgrid[0 : K.height, 0 : K.width].astype(np.float64)
+        d = np.stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones_like(u)], axis=-1)
+        self._dirs = d.reshape(-1, 3).astype(np.float32)  # z = 1: the hit parameter is the depth
+        self._rays = np.empty((len(self._dirs), 6), dtype=np.float32)
+
+    def render(
+        self,
+        scene: Scene,
+        T_map_camera: FloatArray,
+        rng: np.random.Generator,
+        class_of: dict[int, str] | None = None,
+    ) -> CameraImage:
+        """Ray-cast depth and instance ids from the true camera pose, then add noise."""
+        m = self.model
+        H, W = self.intrinsics.height, self.intrinsics.width
+        rays = self._rays
+        rays[:, :3] = T_map_camera[:3, 3]
+        np.matmul(self._dirs, T_map_camera[:3, :3].T.astype(np.float32), out=rays[:, 3:])
+        t, ids = scene.cast_rays(rays)
+        true = np.where(np.isfinite(t), t, 0.0).reshape(H, W)
+        ids = ids.reshape(H, W)
+        depth = self._noisy(true, rng)
+        rgb = None
+        if m.rgb:
+            rgb = flat_rgb(ids, true, class_of or {})
+        return CameraImage(depth, ids, true.astype(np.float32), rgb)
+
+    def _noisy(self, true: FloatArray, rng: np.random.Generator) -> npt.NDArray[np.float32]:
+        m = self.model
+        H, W = true.shape
+        valid = true > 0
+        z = true.astype(np.float32)
+        if m.frame_dropout > 0 and rng.random() < m.frame_dropout:
+            return np.zeros((H, W), dtype=np.float32)
+        if m.flying_pixels > 0:
+            big = np.where(valid, z, 1e3)
+            hi = ndimage.maximum_filter(big, size=3)
+            lo = ndimage.minimum_filter(big, size=3)
+            edge = valid & (hi - lo > m.flying_min_jump) & (hi < 1e3)
+            edge &= rng.random((H, W), dtype=np.float32) < m.flying_pixels
+            a = rng.random(int(edge.sum()))
+            z[edge] = lo[edge] + a * (hi[edge] - lo[edge])
+        if m.noise_k > 0:
+            sigma = np.float32(m.noise_k) * z * z
+            c = m.noise_correlated
+            noise = np.float32(math.sqrt(1.0 - c)) * rng.standard_normal((H, W), dtype=np.float32)
+            if c > 0:
+                p = m.noise_correlation_px
+                coarse = rng.standard_normal((H // p + 2, W // p + 2), dtype=np.float32)
+                smooth = ndimage.zoom(coarse, p, order=1)[:H, :W]
+                smooth /= max(float(smooth.std()), 1e-6)
+                noise += np.float32(math.sqrt(c)) * smooth
+            z = z + sigma * noise
+        if m.holes > 0:
+            p = m.hole_size_px
+            coarse = rng.random((H // p + 1, W // p + 1)) < m.holes
+            holes = np.kron(coarse, np.ones((p, p), dtype=bool))[:H, :W]
+            z[holes] = 0.0
+        z[(z < m.min_range) | (z > m.max_range) | ~valid] = 0.0
+        return z.astype(np.float32)
+
+
+def flat_rgb(ids: IntArray, depth: FloatArray, class_of: dict[int, str]) -> npt.NDArray[np.uint8]:
+    """A flat-shaded image: one colour per class, darker with distance."""
+    n = int(max(ids.max(), 0)) + 1
+    lut = np.zeros((n + 1, 3), dtype=np.float64)
+    lut[0] = PALETTE["background"]
+    for i in range(1, n):
+        lut[i] = PALETTE.get(class_of.get(i, ""), (200, 200, 200))
+    lut[n] = (0, 0, 0)
+    img = lut[np.where(ids < 0, n, ids)]
+    shade = np.clip(1.0 - 0.03 * depth, 0.35, 1.0)[..., None]
+    return (img * shade).astype(np.uint8)
+
+
+# ----------------------------------------------------------------------------- lidar
+
+
+@dataclass
+class LidarScan:
+    """One lidar scan in the lidar frame: points (N, 3) [m] and the object id of each (0 background)."""
+
+    points: FloatArray
+    ids: IntArray
+
+
+class Lidar:
+    """A spinning multi-ring lidar. Columns sweep the azimuth once per rotation."""
+
+    def __init__(self, model: LidarModel) -> None:
+        self.model = model
+        m = model
+        self.elevations = np.deg2rad(np.linspace(m.fov_deg[0], m.fov_deg[1], m.rings))
+        self.n_columns = round(360.0 / m.h_step_deg)
+        self.azimuths = np.deg2rad(np.arange(self.n_columns) * m.h_step_deg)
+        e, a = np.meshgrid(self.elevations, self.azimuths, indexing="ij")
+        self._dirs = np.stack(
+            [np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)], axis=-1
+        ).reshape(-1, 3)  # ring-major: index = ring * n_columns + column
+
+    @property
+    def directions(self) -> FloatArray:
+        """(rings * columns, 3) unit directions in the lidar frame."""
+        return self._dirs
+
+    def render(self, scene: Scene, T_map_lidar: FloatArray, rng: np.random.Generator) -> LidarScan:
+        """Cast the scan. ``T_map_lidar``: one (4, 4) pose, or (columns, 4, 4) poses, one
+        per column (sweep: each column is measured from where the lidar was at its time)."""
+        m = self.model
+        rays = np.empty((len(self._dirs), 6), dtype=np.float32)
+        if T_map_lidar.ndim == 2:
+            rays[:, :3] = T_map_lidar[:3, 3]
+            rays[:, 3:] = self._dirs @ T_map_lidar[:3, :3].T
+        else:
+            nc = self.n_columns
+            d = self._dirs.reshape(-1, nc, 3)  # (rings, columns, 3)
+            rot = np.einsum("cij,rcj->rci", T_map_lidar[:, :3, :3], d)
+            rays[:, 3:] = rot.reshape(-1, 3)
+            rays[:, :3] = np.broadcast_to(T_map_lidar[None, :, :3, 3], (d.shape[0], nc, 3)).reshape(
+                -1, 3
+            )
+        t, ids = scene.cast_rays(rays)
+        r = t + rng.normal(0.0, m.noise, t.shape) if m.noise > 0 else t
+        ok = np.isfinite(r) & (r >= m.min_range) & (r <= m.max_range)
+        if m.dropout > 0:
+            ok &= rng.random(len(r)) >= m.dropout
+        return LidarScan(self._dirs[ok] * r[ok, None], ids[ok])
+
+    def column_times(self) -> FloatArray:
+        """(columns,) time of each column after the scan start [s] (all 0 without sweep)."""
+        if not self.model.sweep:
+            return np.zeros(1)
+        return np.arange(self.n_columns) / (self.n_columns * self.model.rate_hz)

@@ -1,0 +1,620 @@
+"""Worlds: a YAML description (walls, objects, path) and its per-seed instance.
+
+A world file (schema in ``docs/simulator.md``) gives the floor bounds, walls
+(segments with thickness and height), static obstacles (background boxes),
+fixed objects, random object counts per class (placed per seed on free floor,
+without overlaps and clear of the robot path), the robot path (fixed
+waypoints or a random tour over a graph of named nodes) and the sensor mounts.
+
+:func:`load_world` validates a file (errors name the field and the reason);
+:func:`instantiate` turns a world and a seed into a :class:`WorldInstance`:
+every box and object, each object's ground truth, and the robot trajectory.
+"""
+
+from __future__ import annotations
+
+import heapq
+import importlib.resources
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from artmap.sim.errors import SimulationError, WorldError
+from artmap.sim.shapes import TEMPLATES, footprint_radius, known_classes
+
+Vec2 = tuple[float, float]
+Vec3 = tuple[float, float, float]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
+
+
+class Bounds(_Model):
+    """An axis-aligned rectangle: ``min`` and ``max`` corners [m]."""
+
+    min: Vec2
+    max: Vec2
+
+    @model_validator(mode="after")
+    def _ordered(self) -> Bounds:
+        if not (self.min[0] < self.max[0] and self.min[1] < self.max[1]):
+            raise ValueError(f"min {list(self.min)} must be below max {list(self.max)}")
+        return self
+
+    def contains(self, x: float, y: float, margin: float = 0.0) -> bool:
+        return (
+            self.min[0] + margin <= x <= self.max[0] - margin
+            and self.min[1] + margin <= y <= self.max[1] - margin
+        )
+
+
+class Wall(_Model):
+    """A wall segment from ``start`` to ``end`` [m] with ``thickness`` and ``height`` [m]."""
+
+    start: Vec2 = Field(alias="from")
+    end: Vec2 = Field(alias="to")
+    thickness: float = Field(0.1, gt=0.0, le=2.0)
+    height: float = Field(2.5, gt=0.0, le=20.0)
+
+    @model_validator(mode="after")
+    def _not_degenerate(self) -> Wall:
+        if math.dist(self.start, self.end) < 1e-6:
+            raise ValueError("a wall needs two distinct end points")
+        return self
+
+
+class Obstacle(_Model):
+    """A static background box (desk, shelf, pillar): not an object to map."""
+
+    position: Vec2
+    size: Vec3
+    yaw: float = 0.0
+
+    @field_validator("size")
+    @classmethod
+    def _positive(cls, v: Vec3) -> Vec3:
+        if min(v) <= 0:
+            raise ValueError("every size must be > 0")
+        return v
+
+
+def _check_class(v: str) -> str:
+    if v not in TEMPLATES:
+        raise ValueError(f"unknown class {v!r}; known classes: {', '.join(known_classes())}")
+    return v
+
+
+class FixedObject(_Model):
+    """An object at a fixed place. ``size`` defaults to the class's (x, y, z extents) [m]."""
+
+    class_name: str = Field(alias="class")
+    position: Vec2
+    yaw: float = 0.0
+    size: Vec3 | None = None
+
+    _class = field_validator("class_name")(_check_class)
+
+    @field_validator("size")
+    @classmethod
+    def _positive(cls, v: Vec3 | None) -> Vec3 | None:
+        if v is not None and min(v) <= 0:
+            raise ValueError("every size must be > 0")
+        return v
+
+
+class RandomObjects(_Model):
+    """Objects placed at random per seed on free floor.
+
+    Attributes:
+        counts: objects per class.
+        regions: rectangles to place them in (default: the whole floor).
+        clearance: minimum gap between an object and walls / obstacles / other objects [m].
+        path_clearance: minimum gap between an object and the robot path [m].
+        size_jitter: each size is scaled by a factor in [1 - j, 1 + j].
+        max_tries: placement attempts per object before giving up.
+    """
+
+    counts: dict[str, int] = Field(default_factory=dict)
+    regions: list[Bounds] | None = None
+    clearance: float = Field(0.2, ge=0.0)
+    path_clearance: float = Field(0.6, ge=0.0)
+    size_jitter: float = Field(0.1, ge=0.0, lt=0.5)
+    max_tries: int = Field(2000, ge=1)
+
+    @field_validator("counts")
+    @classmethod
+    def _known(cls, v: dict[str, int]) -> dict[str, int]:
+        for name, n in v.items():
+            _check_class(name)
+            if n < 0:
+                raise ValueError(f"{name}: count must be >= 0, got {n}")
+        return v
+
+
+class Tour(_Model):
+    """A random tour per seed over a graph of named nodes.
+
+    The robot starts at ``start`` (random node when omitted), then repeatedly
+    goes to the nearest not-yet-visited node (graph distance, ties at random)
+    among ``visits`` nodes drawn at random (all when omitted), along shortest
+    graph paths; at nodes listed in ``scan`` it turns a full circle.
+    """
+
+    nodes: dict[str, Vec2]
+    edges: list[tuple[str, str]]
+    start: str | None = None
+    visits: int | None = Field(None, ge=1)
+    scan: list[str] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _refs(self) -> Tour:
+        if not self.nodes:
+            raise ValueError("nodes: the tour has no nodes")
+        for i, (a, b) in enumerate(self.edges):
+            for n in (a, b):
+                if n not in self.nodes:
+                    raise ValueError(f"edges[{i}]: unknown node {n!r}")
+        for n in [*self.scan, *([self.start] if self.start else [])]:
+            if n not in self.nodes:
+                raise ValueError(f"unknown node {n!r} in start/scan")
+        return self
+
+
+class PathSpec(_Model):
+    """The robot path: ``waypoints`` (fixed) or ``tour`` (random per seed).
+
+    Attributes:
+        speed: forward speed [m/s]; turn_rate: in-place turning speed [rad/s].
+        scan_at_start: turn a full circle at the first waypoint.
+    """
+
+    waypoints: list[Vec2] | None = None
+    tour: Tour | None = None
+    speed: float = Field(0.5, gt=0.0, le=5.0)
+    turn_rate: float = Field(0.8, gt=0.0, le=10.0)
+    scan_at_start: bool = False
+
+    @model_validator(mode="after")
+    def _one(self) -> PathSpec:
+        if (self.waypoints is None) == (self.tour is None):
+            raise ValueError("give exactly one of 'waypoints' or 'tour'")
+        if self.waypoints is not None and len(self.waypoints) < 2:
+            raise ValueError(
+                f"waypoints: the path is empty; need at least 2 waypoints, got {len(self.waypoints)}"
+            )
+        return self
+
+
+class Mount(_Model):
+    """A sensor mount on the robot base: position [m] and roll/pitch/yaw [deg] (x forward, z up)."""
+
+    xyz: Vec3
+    rpy_deg: Vec3 = (0.0, 0.0, 0.0)
+
+
+class RigSpec(_Model):
+    """Where the camera and the lidar sit on the robot base."""
+
+    camera: Mount = Mount(xyz=(0.25, 0.0, 0.45))
+    lidar: Mount = Mount(xyz=(0.05, 0.0, 0.62))
+
+
+class WorldSpec(_Model):
+    """A world file. See ``docs/simulator.md`` for the schema."""
+
+    name: str = Field(min_length=1)
+    floor: Bounds
+    walls: list[Wall] = Field(default_factory=list)
+    obstacles: list[Obstacle] = Field(default_factory=list)
+    objects: list[FixedObject] = Field(default_factory=list)
+    random_objects: RandomObjects = Field(default_factory=RandomObjects)
+    path: PathSpec
+    rig: RigSpec = Field(default_factory=RigSpec)
+
+
+# ----------------------------------------------------------------------------- loading
+
+
+def _format(exc: ValidationError, source: str) -> str:
+    parts = []
+    for err in exc.errors()[:6]:
+        loc = ""
+        for p in err["loc"]:
+            loc += f"[{p}]" if isinstance(p, int) else (f".{p}" if loc else str(p))
+        msg = err["msg"].removeprefix("Value error, ")
+        parts.append(f"{loc or '<root>'}: {msg}")
+    return f"invalid world {source}: " + "; ".join(parts)
+
+
+def world_from_dict(data: Any, source: str = "<dict>") -> WorldSpec:
+    """Validate plain data into a :class:`WorldSpec`; raises :class:`WorldError`."""
+    if not isinstance(data, dict):
+        raise WorldError(f"invalid world {source}: the top level must be a mapping")
+    try:
+        spec = WorldSpec.model_validate(data)
+    except ValidationError as exc:
+        raise WorldError(_format(exc, source)) from None
+    _check_geometry(spec, source)
+    return spec
+
+
+def builtin_worlds() -> list[str]:
+    """Names of the worlds shipped with artmap."""
+    files = importlib.resources.files("artmap.sim").joinpath("worlds")
+    return sorted(p.name[:-5] for p in files.iterdir() if p.name.endswith(".yaml"))
+
+
+def load_world(name_or_path: str | Path) -> WorldSpec:
+    """Load a world by built-in name (``office``, ``maze``) or from a YAML file path."""
+    p = Path(name_or_path)
+    if p.suffix in (".yaml", ".yml") or p.exists():
+        try:
+            text = p.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise WorldError(f"cannot read world {p}: {exc.strerror or exc}") from None
+        source = str(p)
+    else:
+        res = importlib.resources.files("artmap.sim").joinpath("worlds", f"{name_or_path}.yaml")
+        if not res.is_file():
+            raise WorldError(
+                f"world: unknown world {str(name_or_path)!r}; built-in worlds: "
+                f"{', '.join(builtin_worlds())} (or give a path to a YAML file)"
+            )
+        text = res.read_text(encoding="utf-8")
+        source = f"{name_or_path} (built-in)"
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise WorldError(f"world {source} is not valid YAML: {exc}") from None
+    return world_from_dict(data, source)
+
+
+# ----------------------------------------------------------------------------- 2-D geometry
+
+
+@dataclass(frozen=True, slots=True)
+class Rect:
+    """An oriented rectangle in the floor plane: centre, half extents, yaw."""
+
+    cx: float
+    cy: float
+    hx: float
+    hy: float
+    yaw: float = 0.0
+
+    def axes(self) -> np.ndarray:
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        return np.array([[c, s], [-s, c]])
+
+    def corners(self) -> np.ndarray:
+        ax = self.axes()
+        c = np.array([self.cx, self.cy])
+        return np.array(
+            [
+                c + sx * self.hx * ax[0] + sy * self.hy * ax[1]
+                for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))
+            ]
+        )
+
+    def grown(self, margin: float) -> Rect:
+        return Rect(self.cx, self.cy, self.hx + margin, self.hy + margin, self.yaw)
+
+
+def rects_overlap(a: Rect, b: Rect) -> bool:
+    """Separating-axis test of two oriented rectangles (touching counts as overlap)."""
+    ca, cb = a.corners(), b.corners()
+    for axis in (*a.axes(), *b.axes()):
+        pa, pb = ca @ axis, cb @ axis
+        if pa.max() < pb.min() or pb.max() < pa.min():
+            return False
+    return True
+
+
+def segment_rect(p: Vec2, q: Vec2, half_width: float) -> Rect:
+    """The rectangle swept by a disc of ``half_width`` along the segment p-q (ends included)."""
+    dx, dy = q[0] - p[0], q[1] - p[1]
+    length = math.hypot(dx, dy)
+    return Rect(
+        0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1]), 0.5 * length + half_width, half_width,
+        math.atan2(dy, dx),
+    )  # fmt: skip
+
+
+def wall_rect(w: Wall) -> Rect:
+    return segment_rect(w.start, w.end, 0.5 * w.thickness)
+
+
+def _check_geometry(spec: WorldSpec, source: str) -> None:
+    """Cross-field checks: things inside the floor, path clear of walls, objects placeable."""
+
+    def fail(msg: str) -> None:
+        raise WorldError(f"invalid world {source}: {msg}")
+
+    walls = [wall_rect(w) for w in spec.walls]
+    for i, a in enumerate(spec.walls):
+        for j in range(i):
+            if _walls_overlap(a, spec.walls[j]):
+                fail(f"walls[{i}]: overlaps walls[{j}] (walls may meet at corners, not cross)")
+    obstacles = [
+        Rect(o.position[0], o.position[1], o.size[0] / 2, o.size[1] / 2, o.yaw)
+        for o in spec.obstacles
+    ]
+    for i, o in enumerate(spec.obstacles):
+        if not spec.floor.contains(*o.position):
+            fail(f"obstacles[{i}].position: {list(o.position)} is outside the floor")
+    fixed: list[Rect] = []
+    for i, obj in enumerate(spec.objects):
+        if not spec.floor.contains(*obj.position):
+            fail(f"objects[{i}].position: {list(obj.position)} is outside the floor")
+        size = obj.size or TEMPLATES[obj.class_name].size
+        r = Rect(obj.position[0], obj.position[1], size[0] / 2, size[1] / 2, obj.yaw)
+        for j, w in enumerate(walls):
+            if rects_overlap(r, w):
+                fail(f"objects[{i}] ({obj.class_name}): overlaps walls[{j}]")
+        for j, o in enumerate(obstacles):
+            if rects_overlap(r, o):
+                fail(f"objects[{i}] ({obj.class_name}): overlaps obstacles[{j}]")
+        for j, f in enumerate(fixed):
+            if rects_overlap(r, f):
+                fail(f"objects[{i}] ({obj.class_name}): overlaps objects[{j}]")
+        fixed.append(r)
+    path = spec.path
+    if path.waypoints is not None:
+        points = {f"path.waypoints[{i}]": p for i, p in enumerate(path.waypoints)}
+        segs = [
+            (f"path.waypoints[{i}]->[{i + 1}]", path.waypoints[i], path.waypoints[i + 1])
+            for i in range(len(path.waypoints) - 1)
+        ]
+    else:
+        assert path.tour is not None
+        points = {f"path.tour.nodes.{n}": p for n, p in path.tour.nodes.items()}
+        segs = [
+            (f"path.tour.edges[{i}] ({a}-{b})", path.tour.nodes[a], path.tour.nodes[b])
+            for i, (a, b) in enumerate(path.tour.edges)
+        ]
+        _check_connected(path.tour, source)
+    for name, p in points.items():
+        if not spec.floor.contains(*p, margin=0.2):
+            fail(f"{name}: {list(p)} is outside the floor (or within 0.2 m of its edge)")
+    for name, p, q in segs:
+        body = segment_rect(p, q, 0.25)  # the robot's half width
+        for j, w in enumerate(walls):
+            if rects_overlap(body, w):
+                fail(f"{name}: the path runs into walls[{j}]")
+        for j, o in enumerate(obstacles):
+            if rects_overlap(body, o):
+                fail(f"{name}: the path runs into obstacles[{j}]")
+
+
+def _walls_overlap(a: Wall, b: Wall) -> bool:
+    """Walls cross, or run along each other; meeting at a corner or a T is fine."""
+    if _segments_cross(a.start, a.end, b.start, b.end):
+        return True
+    da = np.subtract(a.end, a.start)
+    db = np.subtract(b.end, b.start)
+    if abs(da[0] * db[1] - da[1] * db[0]) > 1e-6 * np.linalg.norm(da) * np.linalg.norm(db):
+        return False  # not parallel
+    n = np.array([-da[1], da[0]]) / np.linalg.norm(da)
+    if abs(float(np.dot(np.subtract(b.start, a.start), n))) > 0.5 * (a.thickness + b.thickness):
+        return False  # parallel but apart
+    u = da / np.linalg.norm(da)
+    s0, s1 = sorted(
+        (
+            float(np.dot(np.subtract(b.start, a.start), u)),
+            float(np.dot(np.subtract(b.end, a.start), u)),
+        )
+    )
+    overlap = min(s1, float(np.linalg.norm(da))) - max(s0, 0.0)
+    return overlap > 1e-3
+
+
+def _segments_cross(p1: Vec2, p2: Vec2, q1: Vec2, q2: Vec2) -> bool:
+    def orient(a: Vec2, b: Vec2, c: Vec2) -> float:
+        return (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+
+    d1, d2 = orient(q1, q2, p1), orient(q1, q2, p2)
+    d3, d4 = orient(p1, p2, q1), orient(p1, p2, q2)
+    return d1 * d2 < 0 and d3 * d4 < 0
+
+
+def _check_connected(tour: Tour, source: str) -> None:
+    adj = _adjacency(tour)
+    first = next(iter(tour.nodes))
+    seen = {first}
+    stack = [first]
+    while stack:
+        n = stack.pop()
+        for m, _ in adj[n]:
+            if m not in seen:
+                seen.add(m)
+                stack.append(m)
+    missing = sorted(set(tour.nodes) - seen)
+    if missing:
+        raise WorldError(
+            f"invalid world {source}: path.tour.edges: nodes {missing} cannot be reached from {first!r}"
+        )
+
+
+def _adjacency(tour: Tour) -> dict[str, list[tuple[str, float]]]:
+    adj: dict[str, list[tuple[str, float]]] = {n: [] for n in tour.nodes}
+    for a, b in tour.edges:
+        d = math.dist(tour.nodes[a], tour.nodes[b])
+        adj[a].append((b, d))
+        adj[b].append((a, d))
+    return adj
+
+
+def _dijkstra(
+    adj: dict[str, list[tuple[str, float]]], src: str
+) -> tuple[dict[str, float], dict[str, str]]:
+    dist = {src: 0.0}
+    prev: dict[str, str] = {}
+    heap = [(0.0, src)]
+    while heap:
+        d, n = heapq.heappop(heap)
+        if d > dist.get(n, math.inf):
+            continue
+        for m, w in adj[n]:
+            nd = d + w
+            if nd < dist.get(m, math.inf):
+                dist[m], prev[m] = nd, n
+                heapq.heappush(heap, (nd, m))
+    return dist, prev
+
+
+# ----------------------------------------------------------------------------- instance
+
+
+@dataclass(frozen=True, slots=True)
+class SimObject:
+    """One object of a world instance, with its ground truth.
+
+    Attributes:
+        id: instance id (>= 1; 0 is background).
+        class_name, position (x, y) [m], yaw [rad], size (x, y, z extents) [m].
+    """
+
+    id: int
+    class_name: str
+    position: Vec2
+    yaw: float
+    size: Vec3
+
+    @property
+    def centroid(self) -> Vec3:
+        """Centre of the object's bounding box [m, map frame]."""
+        return (self.position[0], self.position[1], 0.5 * self.size[2])
+
+    @property
+    def radius(self) -> float:
+        """The real radius used by the evaluation [m]."""
+        return footprint_radius(self.class_name, self.size)
+
+    def rect(self) -> Rect:
+        return Rect(
+            self.position[0], self.position[1], self.size[0] / 2, self.size[1] / 2, self.yaw
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class PathPlan:
+    """The robot's planned route: waypoints and where it scans (turns a full circle)."""
+
+    waypoints: tuple[Vec2, ...]
+    scan: tuple[bool, ...]
+
+
+@dataclass(frozen=True)
+class WorldInstance:
+    """A world with everything drawn for one seed."""
+
+    spec: WorldSpec
+    seed: int
+    objects: tuple[SimObject, ...]
+    plan: PathPlan
+
+
+def plan_path(spec: WorldSpec, rng: np.random.Generator) -> PathPlan:
+    """The waypoint sequence for one seed (fixed waypoints, or a random tour)."""
+    p = spec.path
+    if p.waypoints is not None:
+        scan = [False] * len(p.waypoints)
+        scan[0] = p.scan_at_start
+        return PathPlan(tuple(p.waypoints), tuple(scan))
+    tour = p.tour
+    assert tour is not None
+    names = list(tour.nodes)
+    adj = _adjacency(tour)
+    start = tour.start or names[int(rng.integers(len(names)))]
+    k = len(names) if tour.visits is None else min(tour.visits, len(names))
+    targets = set(rng.permutation(names)[:k].tolist()) - {start}
+    route = [start]
+    cur = start
+    while targets:
+        dist, prev = _dijkstra(adj, cur)
+        best = min(dist[t] for t in targets)
+        ties = sorted(t for t in targets if dist[t] <= best + 1e-9)
+        nxt = ties[int(rng.integers(len(ties)))]
+        hops = [nxt]
+        while hops[-1] != cur:
+            hops.append(prev[hops[-1]])
+        route.extend(reversed(hops[:-1]))
+        targets.discard(nxt)
+        targets -= set(hops)  # passing through a node visits it
+        cur = nxt
+    scan_set = set(tour.scan)
+    scanned: set[str] = set()
+    flags = []
+    for i, n in enumerate(route):
+        do = (n in scan_set and n not in scanned) or (i == 0 and p.scan_at_start)
+        scanned.add(n) if do else None
+        flags.append(do)
+    return PathPlan(tuple(tour.nodes[n] for n in route), tuple(flags))
+
+
+def _place_objects(
+    spec: WorldSpec, rng: np.random.Generator, plan: PathPlan, source: str
+) -> list[SimObject]:
+    ro = spec.random_objects
+    walls = [wall_rect(w) for w in spec.walls]
+    blockers = walls + [
+        Rect(o.position[0], o.position[1], o.size[0] / 2, o.size[1] / 2, o.yaw)
+        for o in spec.obstacles
+    ]
+    path_rects = [
+        segment_rect(plan.waypoints[i], plan.waypoints[i + 1], ro.path_clearance)
+        for i in range(len(plan.waypoints) - 1)
+    ] + [segment_rect(p, p, ro.path_clearance) for p in plan.waypoints]
+    objects: list[SimObject] = []
+    for obj in spec.objects:
+        size = obj.size or TEMPLATES[obj.class_name].size
+        objects.append(SimObject(len(objects) + 1, obj.class_name, obj.position, obj.yaw, size))
+    regions = ro.regions or [spec.floor]
+    areas = np.array([(r.max[0] - r.min[0]) * (r.max[1] - r.min[1]) for r in regions])
+    # big objects first: they are the hardest to fit
+    order = sorted(ro.counts.items(), key=lambda kv: -math.prod(TEMPLATES[kv[0]].size[:2]))
+    for cls, n in order:
+        base = TEMPLATES[cls].size
+        for _ in range(n):
+            for _try in range(ro.max_tries):
+                f = 1.0 + rng.uniform(-ro.size_jitter, ro.size_jitter)
+                size = (base[0] * f, base[1] * f, base[2] * f)
+                reg = regions[int(rng.choice(len(regions), p=areas / areas.sum()))]
+                x = rng.uniform(reg.min[0], reg.max[0])
+                y = rng.uniform(reg.min[1], reg.max[1])
+                yaw = rng.uniform(-math.pi, math.pi)
+                r = Rect(x, y, size[0] / 2, size[1] / 2, yaw)
+                if not all(spec.floor.contains(*c) for c in r.corners()):
+                    continue
+                g = r.grown(ro.clearance)
+                if any(rects_overlap(g, b) for b in blockers):
+                    continue
+                if any(rects_overlap(g, o.rect()) for o in objects):
+                    continue
+                if any(rects_overlap(r, pr) for pr in path_rects):
+                    continue
+                objects.append(SimObject(len(objects) + 1, cls, (x, y), yaw, size))
+                break
+            else:
+                raise WorldError(
+                    f"invalid world {source}: random_objects.counts.{cls}: cannot place "
+                    f"{n} objects of class {cls!r} without overlaps after {ro.max_tries} tries "
+                    "each (too many objects for the free floor, or clearances too large)"
+                )
+    return objects
+
+
+def instantiate(spec: WorldSpec, seed: int) -> WorldInstance:
+    """Draw the path and the random objects of ``spec`` for ``seed`` (deterministic)."""
+    if seed < 0:
+        raise SimulationError(f"seed: must be >= 0, got {seed}")
+    rng = np.random.default_rng([seed, 0x5EED])
+    plan = plan_path(spec, rng)
+    objects = _place_objects(spec, rng, plan, spec.name)
+    return WorldInstance(spec, seed, tuple(objects), plan)
