@@ -251,3 +251,15 @@ def test_no_lidar_points_in_mask_gives_none(K: CameraIntrinsics) -> None:
     mask[0:5, 600:640] = True
     assert lidar_centroid(proj, mask, LidarCentroidParams()) is None
     assert lidar_centroid(LidarProjection.empty(), mask, LidarCentroidParams()) is None
+
+
+def test_horizontal_radius_ignores_the_height(K: CameraIntrinsics) -> None:
+    # the plate is 0.396 m wide (x) and 0.796 m tall (y), flat in z: "largest" averages
+    # 0.796 and 0.396; "horizontal" averages x (0.396) and z (0): rho = 0.5 * 0.198 = 0.099
+    depth, mask = plate_scene(K)
+    tall = camera_centroid(mask, depth, K, 0.3, CameraCentroidParams())
+    foot = camera_centroid(mask, depth, K, 0.3, CameraCentroidParams(radius_axes="horizontal"))
+    assert tall is not None and foot is not None
+    assert tall.radius == pytest.approx(0.298, abs=0.01)
+    assert foot.radius == pytest.approx(0.099, abs=0.005)
+    np.testing.assert_allclose(foot.centroid, tall.centroid)

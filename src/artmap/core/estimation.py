@@ -168,12 +168,22 @@ class _Work(threading.local):
 _WORK = _Work()
 
 
-def _estimate(stats: npt.NDArray[np.float64], scale: float) -> CentroidEstimate:
-    """A :class:`CentroidEstimate` from ``[_, n, sum xyz, min xyz, max xyz]`` kernel statistics."""
+def _estimate(
+    stats: npt.NDArray[np.float64], scale: float, axes: str = "largest"
+) -> CentroidEstimate:
+    """A :class:`CentroidEstimate` from ``[_, n, sum xyz, min xyz, max xyz]`` kernel statistics.
+
+    ``axes``: ``"largest"`` averages the two largest extents (the paper), ``"horizontal"``
+    the optical-frame x and z extents (the footprint seen by a level camera).
+    """
     n = int(stats[1])
-    extents = np.sort(stats[8:11] - stats[5:8])
-    radius = float(scale * 0.5 * (extents[1] + extents[2]))
-    return CentroidEstimate(stats[2:5] / n, radius, n)
+    extents = stats[8:11] - stats[5:8]
+    if axes == "horizontal":
+        size = 0.5 * (extents[0] + extents[2])
+    else:
+        e = np.sort(extents)
+        size = 0.5 * (e[1] + e[2])
+    return CentroidEstimate(stats[2:5] / n, float(scale * size), n)
 
 
 def voxel_downsample(points: FloatArray, voxel_size: float) -> FloatArray:
@@ -310,7 +320,7 @@ def camera_centroid(
         raise
     if stats[0] < params.min_points or stats[1] < params.min_points:
         return None
-    return _estimate(stats, params.radius_scale)
+    return _estimate(stats, params.radius_scale, params.radius_axes)
 
 
 # --------------------------------------------------------------------------- lidar
@@ -407,4 +417,4 @@ def lidar_centroid(
     stats = _kernels.radius_filter_stats(points, float(radius), int(k_min))
     if stats[1] < params.min_points:
         return None
-    return _estimate(stats, params.radius_scale)
+    return _estimate(stats, params.radius_scale, params.radius_axes)

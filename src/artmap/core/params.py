@@ -76,9 +76,13 @@ class CameraCentroidParams:
         outlier_radius: radius of the radius outlier filter [m].
         outlier_min_neighbors: a point needs at least this many other points within the radius.
         min_points: fewer surviving points give no camera centroid.
-        radius_scale: rho = radius_scale * mean of the two largest extents; the
-            paper's "mean of the two bigger dimensions" is a diameter-like size,
-            0.5 turns it into a radius (1.0 reproduces the paper literally).
+        radius_scale: rho = radius_scale * mean of two extents; the paper's "mean
+            of the two bigger dimensions" is a diameter-like size, 0.5 turns it into
+            a radius (1.0 reproduces the paper literally).
+        radius_axes: which two extents: ``"largest"`` (the paper: the two largest of
+            x, y, z) or ``"horizontal"`` (x and z of the camera optical frame, i.e. the
+            footprint for a level camera: a person's 1.75 m height then does not make
+            its radius 0.56 m and swallow a neighbour 0.9 m away).
     """
 
     __pydantic_config__ = _STRICT
@@ -89,6 +93,7 @@ class CameraCentroidParams:
     outlier_min_neighbors: int = 3
     min_points: int = 5
     radius_scale: float = 0.5
+    radius_axes: Literal["largest", "horizontal"] = "largest"
     depth_cluster: DepthClusterParams = field(default_factory=DepthClusterParams)
 
     def __post_init__(self) -> None:
@@ -142,6 +147,7 @@ class LidarCentroidParams:
     outlier_neighbor_fraction: float = 0.05
     outlier_neighbors_max: int = 5
     radius_scale: float = 0.5
+    radius_axes: Literal["largest", "horizontal"] = "largest"
     depth_cluster: DepthClusterParams = field(
         default_factory=lambda: DepthClusterParams(
             bin_width=0.1, bin_growth=0.01, valley_fraction=0.0, max_gap_bins=2
