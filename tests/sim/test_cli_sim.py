@@ -105,3 +105,46 @@ def test_experiment_small(app, tmp_path: Path, tiny_world_file, small_profile_fi
     assert (out / "report.md").read_text().startswith("# artmap simulation experiment")
     assert (out / "found.png").exists()
     assert (out / "small" / "tiny-s0" / "lidar" / "artifacts.yaml").exists()
+
+
+def test_simulate_bag_round_trip(app, tmp_path: Path, tiny_world_file, small_profile_file) -> None:  # type: ignore[no-untyped-def]
+    """`simulate --bag` exports the run; mapping the export gives the direct run's artifacts."""
+    pytest.importorskip("rosbags")
+    import numpy as np
+
+    from artmap.io.map_yaml import load_map
+
+    out, bag = tmp_path / "run", tmp_path / "run.mcap"
+    res = runner.invoke(
+        app,
+        ["simulate", "--world", str(tiny_world_file), "--profile", str(small_profile_file),
+         "--sensors", "fusion", "--seed", "2", "--out", str(out), "--threads", "2",
+         "--bag", str(bag)],
+    )  # fmt: skip
+    assert res.exit_code == 0, res.output
+    assert bag.exists()
+    cfg = tmp_path / "cfg.yaml"
+    cfg.write_text(yaml.safe_dump(yaml.safe_load((out / "config.yaml").read_text())))
+    mapped = tmp_path / "mapped"
+    res = runner.invoke(
+        app,
+        [
+            "map",
+            str(bag),
+            "--segmenter",
+            "instance-ids",
+            "--out",
+            str(mapped),
+            "--config",
+            str(cfg),
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    direct = load_map(out / "artifacts.yaml").artifacts
+    again = load_map(mapped / "artifacts.yaml").artifacts
+    assert len(direct) >= 3
+    assert [a.class_name for a in again] == [a.class_name for a in direct]
+    # masks travel as one instance-id image per frame, so overlapping masks lose a few pixels
+    for a, b in zip(direct, again, strict=True):
+        assert np.linalg.norm(a.position - b.position) < 0.05, (a, b)
+        assert a.observations == pytest.approx(b.observations, rel=0.2)

@@ -9,13 +9,14 @@ import shlex
 import sys
 import time
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from artmap.core.types import SensorSetup
+from artmap.io.atomic import atomic_write_text
 
 console = Console()
 err_console = Console(stderr=True)
@@ -63,6 +64,7 @@ def _simulate_and_write(
     config: Path | None,
     threads: int,
     command: str,
+    bag: Path | None = None,
 ) -> dict:
     from artmap.eval.report import rich_table
     from artmap.sim.output import write_setup
@@ -81,9 +83,16 @@ def _simulate_and_write(
             fps = i / max(time.perf_counter() - t0, 1e-6)
             progress.update(task, completed=i, total=n, fps=f"{fps:.1f}")
 
+        recorded: list[tuple[Any, list[Any]]] = []
         run = simulate(
-            spec, prof, seed=seed, setups=sensors, config=cfg, nthreads=threads, on_frame=on_frame
-        )
+            spec, prof, seed=seed, setups=sensors, config=cfg, nthreads=threads, on_frame=on_frame,
+            on_frame_data=(lambda f, d: recorded.append((f, d))) if bag is not None else None,
+        )  # fmt: skip
+    if bag is not None:
+        from artmap.io.recording import write_recording
+
+        write_recording(bag, recorded, overwrite=True)
+        console.print(f"recording of {len(recorded)} frames written to {bag}")
     evs = {}
     single = len(sensors) == 1
     for s in sensors:
@@ -93,7 +102,9 @@ def _simulate_and_write(
 
         info = json.loads((folder / "run.json").read_text())
         info["command"] = command
-        (folder / "run.json").write_text(json.dumps(info, indent=2) + "\n")
+        if bag is not None:
+            info["recording"] = str(bag)
+        atomic_write_text(folder / "run.json", json.dumps(info, indent=2) + "\n")
     console.print(rich_table(evs, f"{spec.name}, seed {seed}, profile {prof.name}"))
     console.print(
         f"{run.frames} frames, {run.path_length_m:.0f} m path, {time.perf_counter() - t0:.1f} s; "
@@ -141,12 +152,20 @@ def register(app: typer.Typer) -> None:
             Path | None, typer.Option("--config", "-c", help="Mapper config YAML.")
         ] = None,
         threads: Annotated[int, typer.Option(help="Ray-casting threads (0: all cores).")] = 0,
+        bag: Annotated[
+            Path | None,
+            typer.Option(
+                "--bag",
+                help="Also write the run as a recording: out.bag (ROS 1), out.mcap, or a "
+                "folder (ROS 2 bag); map it back with `artmap map FILE --segmenter instance-ids`.",
+            ),
+        ] = None,
     ) -> None:
         """Simulate one run and map it; with several --sensors, one sub-folder per configuration."""
         setups = [s.value for s in (sensors or [SensorSetup.FUSION])]
         _simulate_and_write(
             world, seed, list(dict.fromkeys(setups)), profile, out, config, threads,
-            "artmap " + shlex.join(sys.argv[1:]) if sys.argv[1:] else "artmap simulate",
+            "artmap " + shlex.join(sys.argv[1:]) if sys.argv[1:] else "artmap simulate", bag,
         )  # fmt: skip
 
     @app.command()

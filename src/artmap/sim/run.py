@@ -24,7 +24,7 @@ import numpy as np
 
 from artmap.config import ArtmapConfig, config_from_dict, config_to_dict
 from artmap.core.geometry import invert_transform
-from artmap.core.types import Artifact, Frame, SensorSetup
+from artmap.core.types import Artifact, Detection, Frame, SensorSetup
 from artmap.eval.groundtruth import GroundTruth, GroundTruthObject
 from artmap.sim.detector import SimulatedDetector
 from artmap.sim.profile import SensorProfile
@@ -93,6 +93,7 @@ def simulate(
     max_frames: int | None = None,
     on_frame: Callable[[int, int], None] | None = None,
     variants: dict[str, ArtmapConfig] | None = None,
+    on_frame_data: Callable[[Frame, list[Detection]], None] | None = None,
 ) -> RunResult:
     """Run the simulation and the mappers.
 
@@ -107,6 +108,8 @@ def simulate(
         on_frame: progress callback ``(frame_index, total_frames)``.
         variants: extra mappers fed the same frames, by name -> full config (ablations);
             their results appear in ``RunResult.setups`` under the name.
+        on_frame_data: called with each frame and its detections exactly as the mappers
+            got them (e.g. to export the run as a recording).
     """
     from artmap.mapper import Mapper
 
@@ -196,6 +199,8 @@ def simulate(
             c = time.perf_counter()
             mapper.process(frame, detections, on_error="skip")
             map_time[s] += time.perf_counter() - c
+        if on_frame_data is not None:
+            on_frame_data(frame, detections)
         if on_frame is not None:
             on_frame(i + 1, len(times))
 
