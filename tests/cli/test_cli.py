@@ -84,3 +84,30 @@ def test_config_override_reaches_the_run(tmp_path: Path) -> None:
     m = load_map(out / "artifacts.yaml")
     assert m.config is not None and m.config["sensors"] == "camera"
     assert all(a.sensors == ["camera"] for a in m.artifacts)
+
+
+def test_merge_keeps_deleted_artifacts_out(tmp_path: Path) -> None:
+    import numpy as np
+
+    from artmap.core.artifact_map import ArtifactMap, Tombstone
+    from artmap.core.types import Artifact
+    from artmap.io.map_yaml import save_map
+
+    def art(i: int, cls: str, x: float) -> Artifact:
+        return Artifact(i, cls, np.array([x, 0.0, 0.5]), 0.3, 0.0, 0.0, 5, 0, 1, True, {"lidar": 5})
+
+    base = save_map(
+        ArtifactMap(
+            (art(1, "chair", 0.0),),
+            tombstones=(Tombstone(2, "plant", (4.0, 0.0, 0.0), 0.3, "t", "ops"),),
+        ),
+        tmp_path / "map.yaml",
+    )
+    update = save_map(
+        ArtifactMap((art(1, "chair", 0.1), art(2, "plant", 4.0))), tmp_path / "run2.yaml"
+    )
+    assert main(["merge", str(base), str(update)]) == 0
+    merged = load_map(base)
+    assert [a.class_name for a in merged.artifacts] == ["chair"]
+    assert merged.artifacts[0].observations == 10 and len(merged.tombstones) == 1
+    assert (tmp_path / "map.yaml~").exists()  # the previous version is kept

@@ -212,6 +212,40 @@ def show(path: Annotated[Path, typer.Argument(help="An artifacts map YAML.")]) -
         console.print(f"{len(m.tombstones)} deleted artifact(s) kept as tombstones")
 
 
+@app.command()
+def merge(
+    base: Annotated[Path, typer.Argument(help="The existing (operator-edited) map.")],
+    update: Annotated[Path, typer.Argument(help="A later run's map.")],
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            "--out", "-o", help="Write here (default: update BASE in place, keeping BASE~)."
+        ),
+    ] = None,
+    distance_factor: Annotated[
+        float, typer.Option(min=0.0, help="Overlap: XY distance < factor x (r_a + r_b).")
+    ] = 1.0,
+) -> None:
+    """Merge a later run into a map: overlapping artifacts fuse, deleted ones stay deleted."""
+    from artmap.core.artifact_map import merge_maps
+    from artmap.errors import MapFormatError
+    from artmap.io.map_yaml import load_map, save_map
+
+    try:
+        merged, report = merge_maps(
+            load_map(base), load_map(update), distance_factor=distance_factor
+        )
+    except ValueError as exc:
+        if isinstance(exc, ArtmapError):
+            raise
+        raise MapFormatError(str(exc)) from None
+    target = save_map(merged, out or base, backup=out is None)
+    console.print(
+        f"{len(report.fused)} fused, {len(report.added)} added, {len(report.suppressed)} "
+        f"suppressed by tombstones -> {len(merged.artifacts)} artifacts in {target}"
+    )
+
+
 # ----------------------------------------------------------------------------- config
 
 

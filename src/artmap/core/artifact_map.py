@@ -88,3 +88,96 @@ class ArtifactMap:
     def with_artifacts(self, artifacts: list[Artifact] | tuple[Artifact, ...]) -> ArtifactMap:
         """A copy with other artifacts."""
         return replace(self, artifacts=tuple(sorted(artifacts, key=lambda a: a.id)))
+
+
+@dataclass(frozen=True, slots=True)
+class MergeReport:
+    """What :func:`merge_maps` did, by artifact id of the update map."""
+
+    fused: dict[int, int]  # update id -> base id it was fused into
+    added: dict[int, int]  # update id -> new id in the merged map
+    suppressed: dict[int, int]  # update id -> id of the tombstone that suppressed it
+
+
+def _overlap_xy(p: Any, r: float, q: Any, s: float, factor: float) -> bool:
+    dx, dy = float(p[0]) - float(q[0]), float(p[1]) - float(q[1])
+    return (dx * dx + dy * dy) ** 0.5 < factor * (r + s)
+
+
+def merge_maps(
+    base: ArtifactMap, update: ArtifactMap, *, distance_factor: float = 1.0
+) -> tuple[ArtifactMap, MergeReport]:
+    """Merge a later mapping run (``update``) into an existing, operator-edited map (``base``).
+
+    Same-class artifacts overlap when their XY distance is below ``distance_factor`` times
+    the sum of their radii (the rule of the final merge, Section III-B). For each update
+    artifact, in id order:
+
+    * overlapping a same-class **tombstone** of ``base``: dropped (the operator deleted it;
+      a later run must not bring it back);
+    * overlapping a same-class artifact of ``base``: fused into the nearest one, position,
+      radius, variance and view angle weighted by observation count; the base id is kept;
+    * else: added with a new id above every id used in ``base`` (artifacts and tombstones).
+
+    Base artifacts and tombstones are kept; the merged map keeps ``base``'s frame, config
+    and creation time. Both maps must be in the same frame.
+
+    Raises:
+        ValueError: when the frame ids differ.
+    """
+    import math
+
+    from artmap.core.manager import circular_mean_weighted
+
+    if base.frame_id != update.frame_id:
+        raise ValueError(
+            f"cannot merge maps in different frames: {base.frame_id!r} and {update.frame_id!r}"
+        )
+    merged = {a.id: a for a in base.artifacts}
+    next_id = max([a.id for a in base.artifacts] + [t.id for t in base.tombstones] + [0]) + 1
+    fused: dict[int, int] = {}
+    added: dict[int, int] = {}
+    suppressed: dict[int, int] = {}
+    for a in sorted(update.artifacts, key=lambda x: x.id):
+        tomb = next(
+            (
+                t
+                for t in base.tombstones
+                if t.class_name == a.class_name
+                and _overlap_xy(a.position, a.radius, t.position, t.radius, distance_factor)
+            ),
+            None,
+        )
+        if tomb is not None:
+            suppressed[a.id] = tomb.id
+            continue
+        same = [
+            b
+            for b in merged.values()
+            if b.class_name == a.class_name
+            and _overlap_xy(a.position, a.radius, b.position, b.radius, distance_factor)
+        ]
+        if not same:
+            merged[next_id] = replace(a, id=next_id, stable=True)
+            added[a.id] = next_id
+            next_id += 1
+            continue
+        b = min(same, key=lambda b: math.dist(b.position[:2], a.position[:2]))
+        wa, wb = a.observations, b.observations
+        w = wa + wb
+        counts = dict(b.sensor_counts)
+        for k, v in a.sensor_counts.items():
+            counts[k] = counts.get(k, 0) + v
+        merged[b.id] = replace(
+            b,
+            position=(wb * b.position + wa * a.position) / w,
+            radius=(wb * b.radius + wa * a.radius) / w,
+            variance=(wb * b.variance + wa * a.variance) / w,
+            view_angle=circular_mean_weighted((b.view_angle, a.view_angle), (wb, wa)),
+            observations=w,
+            first_seen=min(a.first_seen, b.first_seen),
+            last_seen=max(a.last_seen, b.last_seen),
+            sensor_counts=counts,
+        )
+        fused[a.id] = b.id
+    return base.with_artifacts(list(merged.values())), MergeReport(fused, added, suppressed)
