@@ -245,8 +245,7 @@ def test_concurrent_updates_while_the_stabilizer_thread_runs() -> None:
         t.join()
     m.stop()
     assert not errors and not m.running
-    assert m.stats.observations == n_threads * n_obs
-    assert m.stats.created == m.stats.associated * 0 + m.stats.created  # counters exist
+    assert m.stats.observations == n_threads * n_obs == m.stats.created + m.stats.associated
     stable, temp = m.stable_artifacts(), m.temporary_artifacts()
     ids = [a.id for a in stable] + [a.id for a in temp]
     assert len(ids) == len(set(ids))  # never in both buffers
