@@ -87,15 +87,10 @@ def config_from_dict(data: dict[str, Any] | None, source: str = "<dict>") -> Art
 
 def load_config(path: str | Path) -> ArtmapConfig:
     """Load and validate a YAML config file (safe YAML); raises :class:`ConfigError`."""
+    from artmap.io.yamlfile import read_yaml_file
+
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"cannot read config {p}: {exc.strerror or exc}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"config {p} is not valid YAML: {exc}") from None
+    data = read_yaml_file(p, ConfigError, "config")
     if data is not None and not isinstance(data, dict):
         raise ConfigError(f"config {p}: the top level must be a mapping, got {type(data).__name__}")
     return config_from_dict(data, str(p))

@@ -182,16 +182,9 @@ def ground_truth_from_dict(data: Any, source: str = "<data>") -> GroundTruth:
 
 def load_ground_truth(path: str | Path) -> GroundTruth:
     """Read a ground-truth YAML file."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise EvaluationError(f"cannot read ground truth {p}: {exc.strerror or exc}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise EvaluationError(f"{p}: not valid YAML: {exc}") from None
-    return ground_truth_from_dict(data, str(p))
+    from artmap.io.yamlfile import read_yaml_file
+
+    return ground_truth_from_dict(read_yaml_file(path, EvaluationError, "ground truth"), str(path))
 
 
 def save_ground_truth(gt: GroundTruth, path: str | Path) -> Path:

@@ -20,6 +20,7 @@ from artmap.core.artifact_map import SCHEMA_VERSION, ArtifactMap, Tombstone
 from artmap.core.types import Artifact, Sensor
 from artmap.errors import MapFormatError
 from artmap.io.atomic import atomic_write_text
+from artmap.io.yamlfile import read_yaml_file
 
 _SENSORS = {s.value for s in Sensor}
 
@@ -234,9 +235,4 @@ def save_map(m: ArtifactMap, path: str | Path, *, backup: bool = False) -> Path:
 
 def load_map(path: str | Path) -> ArtifactMap:
     """Read and validate a map file; raises :class:`MapFormatError` naming the bad field."""
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise MapFormatError(f"cannot read map {p}: {exc.strerror or exc}") from None
-    return loads_map(text, str(p))
+    return map_from_dict(read_yaml_file(path, MapFormatError, "map"), str(path))
