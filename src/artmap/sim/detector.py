@@ -67,8 +67,8 @@ class SimulatedDetector:
         m, rng = self.model, self.rng
         counts = np.bincount(ids[ids > 0].ravel())
         out: list[SimDetection] = []
-        for oid in np.flatnonzero(counts):
-            oid = int(oid)
+        for oid_np in np.flatnonzero(counts):
+            oid = int(oid_np)
             area = int(counts[oid])
             if oid not in self.classes or rng.random() >= self.probability(area):
                 continue

@@ -357,8 +357,8 @@ def _check_geometry(spec: WorldSpec, source: str) -> None:
         for j, w in enumerate(walls):
             if rects_overlap(r, w):
                 fail(f"objects[{i}] ({obj.class_name}): overlaps walls[{j}]")
-        for j, o in enumerate(obstacles):
-            if rects_overlap(r, o):
+        for j, rect in enumerate(obstacles):
+            if rects_overlap(r, rect):
                 fail(f"objects[{i}] ({obj.class_name}): overlaps obstacles[{j}]")
         for j, f in enumerate(fixed):
             if rects_overlap(r, f):
@@ -387,8 +387,8 @@ def _check_geometry(spec: WorldSpec, source: str) -> None:
         for j, w in enumerate(walls):
             if rects_overlap(body, w):
                 fail(f"{name}: the path runs into walls[{j}]")
-        for j, o in enumerate(obstacles):
-            if rects_overlap(body, o):
+        for j, rect in enumerate(obstacles):
+            if rects_overlap(body, rect):
                 fail(f"{name}: the path runs into obstacles[{j}]")
 
 
