@@ -32,6 +32,8 @@ class ArtmapConfig(BaseModel):
         sensors: ``camera`` | ``lidar`` | ``fusion``: the paper's three sensor configurations.
         classes: the classes to map (None: every class the segmenter reports).
         min_score: detections below this confidence are ignored.
+        border_margin_px: ignore detections whose mask is within this many pixels of the
+            image border (truncated views; 0: off, as the paper).
         camera, lidar: per-sensor centroid estimation; fusion: Eq. (4)-(5); manager: Section III-B.
     """
 
@@ -40,6 +42,7 @@ class ArtmapConfig(BaseModel):
     sensors: SensorSetup = SensorSetup.FUSION
     classes: list[str] | None = None
     min_score: float = Field(0.0, ge=0.0, le=1.0)
+    border_margin_px: int = Field(0, ge=0)
     camera: CameraCentroidParams = Field(default_factory=CameraCentroidParams)
     lidar: LidarCentroidParams = Field(default_factory=LidarCentroidParams)
     fusion: FusionParams = Field(default_factory=FusionParams)
@@ -56,6 +59,7 @@ class ArtmapConfig(BaseModel):
             sensors=self.sensors,
             classes=None if self.classes is None else tuple(self.classes),
             min_score=self.min_score,
+            border_margin_px=self.border_margin_px,
             camera=self.camera,
             lidar=self.lidar,
             fusion=self.fusion,

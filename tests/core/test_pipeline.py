@@ -179,3 +179,18 @@ def test_hammering_process_from_threads_while_the_stabilizer_runs() -> None:
     assert mapper.stats.observations == sum(produced) == mapper.manager.stats.observations
     assert sum(a.observations for a in arts) <= sum(produced)
     assert 1 <= len(arts) <= len(scene.objects)
+
+
+def test_border_margin_drops_truncated_views(K) -> None:  # type: ignore[no-untyped-def]
+    depth = np.full(K.shape, 2.0, np.float32)
+    inner = np.zeros(K.shape, bool)
+    inner[100:200, 100:200] = True
+    cut = np.zeros(K.shape, bool)
+    cut[100:200, 0:80] = True  # runs into the left border: a partial view
+    frame = Frame(stamp=0, intrinsics=K, T_map_camera=np.eye(4), depth=depth)
+    for margin, expected in ((0, 2), (3, 1)):
+        params = MapperParams(border_margin_px=margin, manager=ManagerParams(stabilizer="inline"))
+        mapper = ArtifactsMapper(params)
+        out = mapper.process(frame, [Detection("a", 0.9, inner), Detection("b", 0.9, cut)])
+        assert len(out) == expected
+        assert mapper.stats.filtered_truncated == 2 - expected

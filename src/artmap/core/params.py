@@ -269,6 +269,10 @@ class MapperParams:
         sensors: the paper's sensor configuration: camera only, lidar only, or fusion.
         classes: classes to map (None: all); changeable at run time on the Mapper.
         min_score: detections below this confidence are ignored.
+        border_margin_px: detections whose mask comes within this many pixels of the
+            image border are ignored (0: none, the paper). A mask cut by the border
+            shows only part of the object, so its centroid and radius are those of the
+            part; a long object seen up close then yields one artifact per end.
     """
 
     __pydantic_config__ = _STRICT
@@ -276,6 +280,7 @@ class MapperParams:
     sensors: SensorSetup = SensorSetup.FUSION
     classes: tuple[str, ...] | None = None
     min_score: float = 0.0
+    border_margin_px: int = 0
     camera: CameraCentroidParams = field(default_factory=CameraCentroidParams)
     lidar: LidarCentroidParams = field(default_factory=LidarCentroidParams)
     fusion: FusionParams = field(default_factory=FusionParams)
@@ -283,5 +288,6 @@ class MapperParams:
 
     def __post_init__(self) -> None:
         _fraction("mapper", min_score=self.min_score)
+        _non_negative("mapper", border_margin_px=self.border_margin_px)
         if self.fusion.min_c >= self.camera.max_range:
             raise ConfigError("fusion.min_c must be below camera.max_range")

@@ -42,6 +42,7 @@ class MapperStats:
     detections: int = 0
     filtered_class: int = 0
     filtered_score: int = 0
+    filtered_truncated: int = 0
     invalid_detections: int = 0
     no_estimate: int = 0
     observations: int = 0
@@ -51,6 +52,16 @@ class MapperStats:
         """Count one skipped frame under ``reason``."""
         self.frames_skipped += 1
         self.skip_reasons[reason] = self.skip_reasons.get(reason, 0) + 1
+
+
+def _touches_border(mask: np.ndarray, margin: int) -> bool:
+    """Whether an (H, W) mask has a pixel within ``margin`` pixels of the image border."""
+    return bool(
+        mask[:margin].any()
+        or mask[-margin:].any()
+        or mask[:, :margin].any()
+        or mask[:, -margin:].any()
+    )
 
 
 class ArtifactsMapper:
@@ -136,11 +147,16 @@ class ArtifactsMapper:
         return good
 
     def _wanted(self, detections: list[Detection]) -> list[Detection]:
-        """The runtime class filter and the score threshold."""
+        """The runtime class filter, the score threshold and the truncated-view filter."""
         scored = [d for d in detections if d.score >= self.params.min_score]
         self.stats.filtered_score += len(detections) - len(scored)
         wanted = self.class_filter.apply(scored)
         self.stats.filtered_class += len(scored) - len(wanted)
+        k = self.params.border_margin_px
+        if k > 0:
+            whole = [d for d in wanted if not _touches_border(d.mask, k)]
+            self.stats.filtered_truncated += len(wanted) - len(whole)
+            wanted = whole
         return wanted
 
     def _lidar_projection(self, frame: Frame) -> LidarProjection:
