@@ -9,7 +9,7 @@ Defaults are the paper's.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -43,6 +43,7 @@ class ArtmapConfig(BaseModel):
     classes: list[str] | None = None
     min_score: float = Field(0.0, ge=0.0, le=1.0)
     border_margin_px: int = Field(0, ge=0)
+    truncated_views: Literal["drop", "update"] = "drop"
     camera: CameraCentroidParams = Field(default_factory=CameraCentroidParams)
     lidar: LidarCentroidParams = Field(default_factory=LidarCentroidParams)
     fusion: FusionParams = Field(default_factory=FusionParams)
@@ -60,6 +61,7 @@ class ArtmapConfig(BaseModel):
             classes=None if self.classes is None else tuple(self.classes),
             min_score=self.min_score,
             border_margin_px=self.border_margin_px,
+            truncated_views=self.truncated_views,
             camera=self.camera,
             lidar=self.lidar,
             fusion=self.fusion,

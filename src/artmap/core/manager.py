@@ -256,6 +256,7 @@ class ManagerStats:
     stabilized: int = 0
     expired: int = 0
     merged: int = 0
+    partial_skipped: int = 0
 
 
 class ArtifactsManager:
@@ -325,7 +326,8 @@ class ArtifactsManager:
         """Position filtering: associate or create, then update each artifact's filter.
 
         Returns:
-            The artifact id each observation went to, in order.
+            The artifact id each observation went to, in order (-1: a partial view
+            that matched no artifact, dropped).
         """
         ids: list[int] = []
         stats = self.stats
@@ -338,6 +340,10 @@ class ArtifactsManager:
                     self._now = obs.stamp
                 px, py, pz = _xyz(obs.position)
                 track = self._nearest(obs, px, py, pz)
+                if track is None and obs.partial:
+                    stats.partial_skipped += 1  # a partial view never starts an artifact
+                    ids.append(-1)
+                    continue
                 if track is None:
                     track = ArtifactTrack(self._next_id, obs, window)
                     self._next_id += 1

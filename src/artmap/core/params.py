@@ -273,6 +273,8 @@ class MapperParams:
             image border are ignored (0: none, the paper). A mask cut by the border
             shows only part of the object, so its centroid and radius are those of the
             part; a long object seen up close then yields one artifact per end.
+        truncated_views: what happens to such a partial view: ``"drop"`` it, or
+            ``"update"``: it may update an existing artifact but never creates one.
     """
 
     __pydantic_config__ = _STRICT
@@ -281,6 +283,7 @@ class MapperParams:
     classes: tuple[str, ...] | None = None
     min_score: float = 0.0
     border_margin_px: int = 0
+    truncated_views: Literal["drop", "update"] = "drop"
     camera: CameraCentroidParams = field(default_factory=CameraCentroidParams)
     lidar: LidarCentroidParams = field(default_factory=LidarCentroidParams)
     fusion: FusionParams = field(default_factory=FusionParams)

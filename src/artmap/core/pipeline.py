@@ -112,7 +112,12 @@ class ArtifactsMapper:
             else base_from_camera(frame.T_map_camera)
         )
         observations = []
+        margin = self.params.border_margin_px
         for det in detections:
+            partial = margin > 0 and _touches_border(det.mask, margin)
+            if partial and self.params.truncated_views == "drop":
+                self.stats.filtered_truncated += 1
+                continue
             x_c = self._camera_centroid(frame, depth, det)
             x_l = (
                 lidar_centroid(projection, det.mask, self.params.lidar) if len(projection) else None
@@ -121,7 +126,7 @@ class ArtifactsMapper:
             if fused is None:
                 self.stats.no_estimate += 1
                 continue
-            observations.append(self._observation(frame, det, fused, x_c, x_l, T_map_base))
+            observations.append(self._observation(frame, det, fused, x_c, x_l, T_map_base, partial))
         self.stats.observations += len(observations)
         self.manager.update(observations)
         if self.params.manager.stabilizer == "inline":
@@ -147,16 +152,11 @@ class ArtifactsMapper:
         return good
 
     def _wanted(self, detections: list[Detection]) -> list[Detection]:
-        """The runtime class filter, the score threshold and the truncated-view filter."""
+        """The runtime class filter and the score threshold."""
         scored = [d for d in detections if d.score >= self.params.min_score]
         self.stats.filtered_score += len(detections) - len(scored)
         wanted = self.class_filter.apply(scored)
         self.stats.filtered_class += len(scored) - len(wanted)
-        k = self.params.border_margin_px
-        if k > 0:
-            whole = [d for d in wanted if not _touches_border(d.mask, k)]
-            self.stats.filtered_truncated += len(wanted) - len(whole)
-            wanted = whole
         return wanted
 
     def _lidar_projection(self, frame: Frame) -> LidarProjection:
@@ -183,6 +183,7 @@ class ArtifactsMapper:
         x_c: CentroidEstimate | None,
         x_l: CentroidEstimate | None,
         T_map_base: np.ndarray,
+        partial: bool = False,
     ) -> Observation:
         T = frame.T_map_camera
         position = transform_point(T, fused.centroid)
@@ -197,6 +198,7 @@ class ArtifactsMapper:
             score=det.score,
             camera_centroid=None if x_c is None else transform_point(T, x_c.centroid),
             lidar_centroid=None if x_l is None else transform_point(T, x_l.centroid),
+            partial=partial,
         )
 
     # ------------------------------------------------------------------ class filter

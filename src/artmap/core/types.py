@@ -255,6 +255,8 @@ class Observation:
         stamp: frame time [int ns].
         score: detection confidence.
         camera_centroid, lidar_centroid: the per-sensor estimates in the map frame, when valid.
+        partial: the mask was cut by the image border (a partial view); such an
+            observation may update an artifact but never creates one.
     """
 
     class_name: str
@@ -267,6 +269,7 @@ class Observation:
     score: float = 1.0
     camera_centroid: FloatArray | None = None
     lidar_centroid: FloatArray | None = None
+    partial: bool = False
 
 
 @dataclass(frozen=True, slots=True, eq=False)
