@@ -253,3 +253,14 @@ def test_concurrent_updates_while_the_stabilizer_thread_runs() -> None:
     observed = sum(a.observations for a in stable) + sum(a.observations for a in temp)
     assert observed <= m.stats.observations
     assert len(stable) > 0 and m.stats.stabilized == len(stable)
+
+
+def test_partial_views_update_but_never_create() -> None:
+    from dataclasses import replace
+
+    m = ArtifactsManager(inline(window=4))
+    part = replace(obs(1.0), partial=True)
+    assert m.update([part]) == [-1] and len(m) == 0 and m.stats.partial_skipped == 1
+    (a,) = m.update([obs(1.0)])
+    assert m.update([replace(obs(1.1), partial=True)]) == [a]  # updates the artifact it matches
+    assert m.temporary_artifacts()[0].observations == 2

@@ -194,3 +194,12 @@ def test_border_margin_drops_truncated_views(K) -> None:  # type: ignore[no-unty
         out = mapper.process(frame, [Detection("a", 0.9, inner), Detection("b", 0.9, cut)])
         assert len(out) == expected
         assert mapper.stats.filtered_truncated == 2 - expected
+    # "update": the partial view becomes an observation but starts no artifact
+    params = MapperParams(
+        border_margin_px=3, truncated_views="update", manager=ManagerParams(stabilizer="inline")
+    )
+    mapper = ArtifactsMapper(params)
+    out = mapper.process(frame, [Detection("a", 0.9, inner), Detection("b", 0.9, cut)])
+    assert [o.partial for o in out] == [False, True]
+    assert [a.class_name for a in mapper.temporary_artifacts()] == ["a"]
+    assert mapper.manager.stats.partial_skipped == 1
