@@ -15,7 +15,9 @@ def test_defaults_are_the_papers() -> None:
     cfg = ArtmapConfig()
     assert cfg.sensors is SensorSetup.FUSION
     assert (cfg.fusion.min_c, cfg.fusion.acc_c, cfg.fusion.max_c) == (0.3, 4.0, 6.0)
-    assert cfg.manager.window >= 2 and cfg.manager.min_fill == -(-cfg.manager.window // 2)  # ceil(N / 2)
+    assert cfg.manager.window >= 2 and cfg.manager.min_fill == -(
+        -cfg.manager.window // 2
+    )  # ceil(N / 2)
 
 
 def test_dump_load_round_trip(tmp_path: Path) -> None:

@@ -46,7 +46,7 @@ def plate_surface_centroid(K: CameraIntrinsics) -> np.ndarray:
 
 def test_camera_centroid_of_a_plate(K: CameraIntrinsics) -> None:
     depth, mask = plate_scene(K)
-    est = camera_centroid(mask, depth, K, 0.3, CameraCentroidParams())
+    est = camera_centroid(mask, depth, K, 0.3, CameraCentroidParams(radius_axes="largest"))
     assert est is not None
     np.testing.assert_allclose(est.centroid, [-0.28, 0.04, 2.0], atol=5e-3)
     np.testing.assert_allclose(est.centroid, plate_surface_centroid(K), atol=5e-3)
@@ -257,8 +257,8 @@ def test_horizontal_radius_ignores_the_height(K: CameraIntrinsics) -> None:
     # the plate is 0.396 m wide (x) and 0.796 m tall (y), flat in z: "largest" averages
     # 0.796 and 0.396; "horizontal" averages x (0.396) and z (0): rho = 0.5 * 0.198 = 0.099
     depth, mask = plate_scene(K)
-    tall = camera_centroid(mask, depth, K, 0.3, CameraCentroidParams())
-    foot = camera_centroid(mask, depth, K, 0.3, CameraCentroidParams(radius_axes="horizontal"))
+    tall = camera_centroid(mask, depth, K, 0.3, CameraCentroidParams(radius_axes="largest"))
+    foot = camera_centroid(mask, depth, K, 0.3, CameraCentroidParams())  # default: horizontal
     assert tall is not None and foot is not None
     assert tall.radius == pytest.approx(0.298, abs=0.01)
     assert foot.radius == pytest.approx(0.099, abs=0.005)

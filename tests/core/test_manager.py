@@ -181,7 +181,8 @@ def test_merge_does_not_chain_a_row_into_one() -> None:
 def test_manager_merge_updates_buffers() -> None:
     m = ArtifactsManager(inline(window=4, max_association_radius=0.3))
     m.update([obs(0.0, r=0.5, t=0.1 * i) for i in range(4)])
-    m.update([obs(0.45, r=0.5, t=0.1 * i) for i in range(4)])  # 0.45 > 0.3 cap: second artifact
+    # 0.45 > 0.3 cap: second artifact (observed in other frames: not side by side)
+    m.update([obs(0.45, r=0.5, t=1.0 + 0.1 * i) for i in range(4)])
     m.stabilize()
     assert len(m.stable_artifacts()) == 2
     assert m.merge_overlapping() == 1
@@ -264,3 +265,79 @@ def test_partial_views_update_but_never_create() -> None:
     (a,) = m.update([obs(1.0)])
     assert m.update([replace(obs(1.1), partial=True)]) == [a]  # updates the artifact it matches
     assert m.temporary_artifacts()[0].observations == 2
+
+
+def seen_at(
+    track_id: int, x: float, stamps: list[float], *, r: float = 0.45, cls: str = "couch"
+) -> ArtifactTrack:
+    """A track observed at x in the frames ``stamps`` [s]."""
+    t = ArtifactTrack(
+        track_id, obs(x, r=r, cls=cls, t=stamps[0]), window=10, radius_statistic="max"
+    )
+    for s in stamps[1:]:
+        t.add(obs(x, r=r, cls=cls, t=s))
+    return t
+
+
+def test_max_radius_statistic_keeps_the_largest_view() -> None:
+    # radii 0.2, 0.9, 0.4 (an end-on, a broadside and an oblique view of a couch)
+    mean, largest = (
+        ArtifactTrack(1, obs(0.0, r=0.2), window=10, radius_statistic=stat)
+        for stat in ("mean", "max")
+    )
+    for r in (0.9, 0.4):
+        mean.add(obs(0.0, r=r))
+        largest.add(obs(0.0, r=r))
+    assert mean.radius == pytest.approx(0.5)  # (0.2 + 0.9 + 0.4) / 3
+    assert largest.radius == pytest.approx(0.9)
+    # the window slides: once the 0.9 view leaves it, the largest is the next one
+    for _ in range(9):
+        largest.add(obs(0.0, r=0.3))
+    assert largest.radius == pytest.approx(0.4)
+
+
+def test_two_ends_of_a_couch_merge_with_the_generous_factor() -> None:
+    # ends 1.2 m apart, radius 0.45 each: 1.2 > 0.9 (circles apart) but < 1.5 * 0.9 = 1.35
+    near = seen_at(1, 0.0, [0.0, 0.2, 0.4])
+    far = seen_at(2, 1.2, [30.0, 30.2])
+    assert merge_overlapping([near, far], 1.0, True)[1] == 0
+    out, merges = merge_overlapping([near, far], 1.5, True)
+    assert merges == 1 and len(out) == 1
+    # weighted by observations: (3 * 0 + 2 * 1.2) / 5 = 0.48
+    assert out[0].mean[0] == pytest.approx(0.48) and out[0].n_obs == 5
+    assert out[0].stamps == {int(s * S) for s in (0.0, 0.2, 0.4, 30.0, 30.2)}
+
+
+def test_covisible_artifacts_are_never_merged() -> None:
+    # two persons 0.5 m apart, radius 0.3: overlapping, but both detected in the frame at t=1
+    a = seen_at(1, 0.0, [0.0, 1.0], r=0.3, cls="person")
+    b = seen_at(2, 0.5, [1.0, 2.0], r=0.3, cls="person")
+    out, merges = merge_overlapping([a, b], 1.5, True)
+    assert merges == 0 and {t.id for t in out} == {1, 2}
+    out, merges = merge_overlapping([a, b], 1.5, False)  # the paper's merge joins them
+    assert merges == 1
+
+
+def test_manager_merges_one_object_labelled_two_ways_by_majority() -> None:
+    m = ArtifactsManager(inline(window=4))
+    # a plant seen 6 times, labelled "vase" in 3 other frames, 5 cm away
+    m.update([obs(0.0, r=0.3, cls="plant", t=0.2 * i) for i in range(6)])
+    m.update([obs(0.05, r=0.3, cls="vase", t=0.1 + 0.2 * i) for i in range(3)])
+    # a real vase beside a person, both detected in every frame: kept apart
+    m.update([obs(5.0, r=0.3, cls="person", t=3.0 + 0.2 * i) for i in range(4)])
+    m.update([obs(5.1, r=0.2, cls="vase", t=3.0 + 0.2 * i) for i in range(4)])
+    m.stabilize()
+    assert len(m.stable_artifacts()) == 4
+    assert m.merge_overlapping(1.5) == 1
+    arts = sorted(m.stable_artifacts(), key=lambda a: a.position[0])
+    assert [a.class_name for a in arts] == ["plant", "person", "vase"]
+    # weighted: x = (6 * 0 + 3 * 0.05) / 9
+    assert arts[0].position[0] == pytest.approx(0.15 / 9) and arts[0].observations == 9
+
+
+def test_paper_merge_has_no_class_vote() -> None:
+    m = ArtifactsManager(inline(window=4, merge_classes=False))
+    m.update([obs(0.0, r=0.3, cls="plant", t=0.2 * i) for i in range(4)])
+    m.update([obs(0.05, r=0.3, cls="vase", t=0.1 + 0.2 * i) for i in range(4)])
+    m.stabilize()
+    assert m.merge_overlapping() == 0 and len(m.stable_artifacts()) == 2

@@ -495,7 +495,9 @@ def test_tum_camera_centroid_depth_is_the_objects(tum_depth: np.ndarray, name: s
     x1, y1, x2, y2 = TUM_OBJECTS[name]
     mask = np.zeros(TUM_INTRINSICS.shape, dtype=bool)
     mask[y1 : y2 + 1, x1 : x2 + 1] = True
-    est = camera_centroid(mask, tum_depth, TUM_INTRINSICS, 0.3, CameraCentroidParams())
+    # the paper's radius (two largest extents): the panel's width and height
+    params = CameraCentroidParams(radius_axes="largest")
+    est = camera_centroid(mask, tum_depth, TUM_INTRINSICS, 0.3, params)
     assert est is not None
     z = tum_depth[mask]
     median = float(np.median(z[z > 0]))

@@ -78,14 +78,19 @@ class ArtifactTrack:
         "mean",
         "n_obs",
         "radius",
+        "radius_max",
         "sensor_counts",
         "stable",
+        "stamps",
         "variance",
         "view_angle",
         "window",
     )
 
-    def __init__(self, track_id: int, obs: Observation, window: int) -> None:
+    def __init__(
+        self, track_id: int, obs: Observation, window: int, radius_statistic: str = "mean"
+    ) -> None:
+        self.radius_max = radius_statistic == "max"
         self.id = track_id
         self.class_name = obs.class_name
         # (x, y, z, radius, view angle, cos angle, sin angle) per observation
@@ -96,6 +101,7 @@ class ArtifactTrack:
         self.first_seen = obs.stamp
         self.last_seen = obs.stamp
         self.stable = False
+        self.stamps: set[int] = set()  # frames it was observed in (co-visibility, final merge)
         self.sensor_counts: dict[str, int] = {}
         self.cell: tuple[str, int, int, int] | None = None
         self.mean = (0.0, 0.0, 0.0)
@@ -114,6 +120,7 @@ class ArtifactTrack:
         window.append((px, py, pz, float(obs.radius), a, math.cos(a), math.sin(a)))
         self.n_obs += 1
         stamp = obs.stamp
+        self.stamps.add(stamp)
         if stamp > self.last_seen:
             self.last_seen = stamp
         if stamp < self.first_seen:
@@ -136,7 +143,7 @@ class ArtifactTrack:
             dx, dy, dz = x - mx, y - my, z - mz
             var += dx * dx + dy * dy + dz * dz
         self.mean = (mx, my, mz)
-        self.radius = sr / n
+        self.radius = max(w[3] for w in window) if self.radius_max else sr / n
         self.variance = var / n
         self.view_angle = math.atan2(ss, sc)
 
@@ -345,7 +352,7 @@ class ArtifactsManager:
                     ids.append(-1)
                     continue
                 if track is None:
-                    track = ArtifactTrack(self._next_id, obs, window)
+                    track = ArtifactTrack(self._next_id, obs, window, self.params.radius_statistic)
                     self._next_id += 1
                     index.insert(track)
                     temporary[track.id] = track
@@ -444,10 +451,13 @@ class ArtifactsManager:
         """The paper's final data association on the stable buffer; returns merges done."""
         with self._lock:
             merged_tracks, n_merged = merge_overlapping(
-                list(self._stable.values()), distance_factor
+                list(self._stable.values()), distance_factor, self.params.separate_covisible
             )
             for track in self._stable.values():
                 self._index.remove(track)
+            if self.params.merge_classes:
+                merged_tracks, n_cross = merge_class_conflicts(merged_tracks)
+                n_merged += n_cross
             self._stable = {t.id: t for t in merged_tracks}
             for track in merged_tracks:
                 self._index.insert(track)
@@ -456,7 +466,7 @@ class ArtifactsManager:
 
 
 def merge_overlapping(
-    tracks: list[ArtifactTrack], distance_factor: float = 1.0
+    tracks: list[ArtifactTrack], distance_factor: float = 1.0, respect_covisibility: bool = False
 ) -> tuple[list[ArtifactTrack], int]:
     """Merge same-class artifacts overlapping on the XY plane (Section III-B, final step).
 
@@ -496,14 +506,61 @@ def merge_overlapping(
             for i, j in pairs[np.argsort(d, kind="stable")].tolist():
                 if i in used or j in used:
                     continue
+                if respect_covisibility and not group[i].stamps.isdisjoint(group[j].stamps):
+                    continue  # seen as two instances in one frame: two objects
                 used.update((i, j))
                 keep, gone = (i, j) if group[i].n_obs >= group[j].n_obs else (j, i)
                 _absorb(group[keep], group[gone])
                 absorbed.add(gone)
                 merges += 1
+            if not absorbed:
+                break  # what still overlaps was seen side by side in one frame
             group = [t for k, t in enumerate(group) if k not in absorbed]
         out.extend(group)
     return out, merges
+
+
+def merge_class_conflicts(tracks: list[ArtifactTrack]) -> tuple[list[ArtifactTrack], int]:
+    """Merge artifacts of different classes that are one object the segmenter labelled two ways.
+
+    A pair is one object when one's XY centre lies inside the other's radius and the two
+    were never observed in the same frame (the segmenter would have returned two masks
+    for two objects side by side). The artifact with more observations keeps its class:
+    a majority vote over the views. Closest pairs first, each artifact once per round.
+
+    Returns:
+        (the surviving tracks, the number of merges).
+    """
+    from scipy.spatial import cKDTree
+
+    group = list(tracks)
+    merges = 0
+    while len(group) > 1:
+        xy = np.array([t.mean[:2] for t in group])
+        radii = np.array([t.radius for t in group])
+        pairs = cKDTree(xy).query_pairs(r=float(radii.max()), output_type="ndarray")
+        if len(pairs) == 0:
+            break
+        d = np.linalg.norm(xy[pairs[:, 0]] - xy[pairs[:, 1]], axis=1)
+        ok = d < np.maximum(radii[pairs[:, 0]], radii[pairs[:, 1]])
+        pairs, d = pairs[ok], d[ok]
+        used: set[int] = set()
+        absorbed: set[int] = set()
+        for i, j in pairs[np.argsort(d, kind="stable")].tolist():
+            a, b = group[i], group[j]
+            if i in used or j in used or a.class_name == b.class_name:
+                continue
+            if not a.stamps.isdisjoint(b.stamps):
+                continue
+            used.update((i, j))
+            keep, gone = (i, j) if a.n_obs >= b.n_obs else (j, i)
+            _absorb(group[keep], group[gone])
+            absorbed.add(gone)
+            merges += 1
+        if not absorbed:
+            break
+        group = [t for k, t in enumerate(group) if k not in absorbed]
+    return group, merges
 
 
 def _absorb(keep: ArtifactTrack, gone: ArtifactTrack) -> None:
@@ -511,12 +568,16 @@ def _absorb(keep: ArtifactTrack, gone: ArtifactTrack) -> None:
     wa, wb = keep.n_obs, gone.n_obs
     w = wa + wb
     keep.mean = tuple((wa * a + wb * b) / w for a, b in zip(keep.mean, gone.mean, strict=True))  # type: ignore[assignment]
-    keep.radius = (wa * keep.radius + wb * gone.radius) / w
+    if keep.radius_max:
+        keep.radius = max(keep.radius, gone.radius)
+    else:
+        keep.radius = (wa * keep.radius + wb * gone.radius) / w
     keep.variance = (wa * keep.variance + wb * gone.variance) / w
     keep.view_angle = circular_mean_weighted((keep.view_angle, gone.view_angle), (wa, wb))
     keep.n_obs = w
     keep.first_seen = min(keep.first_seen, gone.first_seen)
     keep.last_seen = max(keep.last_seen, gone.last_seen)
+    keep.stamps |= gone.stamps
     for k, v in gone.sensor_counts.items():
         keep.sensor_counts[k] = keep.sensor_counts.get(k, 0) + v
 

@@ -80,9 +80,9 @@ class CameraCentroidParams:
             of the two bigger dimensions" is a diameter-like size, 0.5 turns it into
             a radius (1.0 reproduces the paper literally).
         radius_axes: which two extents: ``"largest"`` (the paper: the two largest of
-            x, y, z) or ``"horizontal"`` (x and z of the camera optical frame, i.e. the
-            footprint for a level camera: a person's 1.75 m height then does not make
-            its radius 0.56 m and swallow a neighbour 0.9 m away).
+            x, y, z) or ``"horizontal"`` (default: x and z of the camera optical frame,
+            i.e. the footprint for a level camera: a person's 1.75 m height then does not
+            make its radius 0.56 m and swallow a neighbour 0.9 m away).
     """
 
     __pydantic_config__ = _STRICT
@@ -93,7 +93,7 @@ class CameraCentroidParams:
     outlier_min_neighbors: int = 3
     min_points: int = 5
     radius_scale: float = 0.5
-    radius_axes: Literal["largest", "horizontal"] = "largest"
+    radius_axes: Literal["largest", "horizontal"] = "horizontal"
     depth_cluster: DepthClusterParams = field(default_factory=DepthClusterParams)
 
     def __post_init__(self) -> None:
@@ -131,6 +131,7 @@ class LidarCentroidParams:
         min_range, max_range: lidar range limits [m] (RS-Helios16: 0.2-150 m).
         min_z: points need camera-frame z above this to be "in front" [m].
         min_points: fewer surviving points give no lidar centroid.
+        radius_scale, radius_axes: as for the camera (default ``"horizontal"``).
     """
 
     __pydantic_config__ = _STRICT
@@ -147,7 +148,7 @@ class LidarCentroidParams:
     outlier_neighbor_fraction: float = 0.05
     outlier_neighbors_max: int = 5
     radius_scale: float = 0.5
-    radius_axes: Literal["largest", "horizontal"] = "largest"
+    radius_axes: Literal["largest", "horizontal"] = "horizontal"
     depth_cluster: DepthClusterParams = field(
         default_factory=lambda: DepthClusterParams(
             bin_width=0.1, bin_growth=0.01, valley_fraction=0.0, max_gap_bins=2
@@ -223,7 +224,26 @@ class ManagerParams:
             (run after every ``process`` call: deterministic, for offline runs and tests).
         merge_on_finalize: run the final XY-overlap merge of stable artifacts.
         merge_distance_factor: same-class artifacts merge when their XY distance
-            is below this times the sum of their radii (1.0: the circles overlap).
+            is below this times the sum of their radii (1.0: the circles overlap, the
+            paper; default 1.5, safe only together with ``separate_covisible``).
+        radius_statistic: an artifact's radius rho: ``"mean"`` of the window's
+            observation radii (the paper's moving average) or their ``"max"`` (default).
+            A view of part of an object (one end of a couch seen close up or past an
+            occluder, a self-occluded oblique view) under-sizes it; the largest recent
+            view is the best bound on the object's extent, and the final merge needs it
+            to join the artifacts that the two ends of a long object leave behind.
+        separate_covisible: never merge two artifacts that were observed in the same
+            frame (default): the segmenter returned two masks there, so they are two
+            objects, however close. Fragments of one object (its two ends, seen on
+            different passes) are never observed together, so the final merge can be
+            generous without joining side-by-side neighbours.
+        merge_classes: after the same-class merge, also merge artifacts of different
+            classes when one's centre lies inside the other's radius and they were never
+            observed in the same frame: one object that the segmenter labelled two ways;
+            the artifact with more observations keeps its class (a majority vote).
+
+    ``artmap/sim/configs/paper.yaml`` sets the last four back to the paper's behaviour
+    (mean radius, factor 1.0, no co-visibility test, no cross-class merge).
     """
 
     __pydantic_config__ = _STRICT
@@ -237,7 +257,10 @@ class ManagerParams:
     stabilizer_period: float = 0.05
     stabilizer: Literal["thread", "inline"] = "thread"
     merge_on_finalize: bool = True
-    merge_distance_factor: float = 1.0
+    merge_distance_factor: float = 1.5
+    radius_statistic: Literal["mean", "max"] = "max"
+    separate_covisible: bool = True
+    merge_classes: bool = True
 
     def __post_init__(self) -> None:
         if self.window < 2:

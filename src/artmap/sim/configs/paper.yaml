@@ -1,0 +1,15 @@
+# The paper's pipeline as written (Rollo et al., Sections III-A/B), for comparisons:
+# radius from the two largest of the x/y/z extents, the moving-average radius, and the
+# final merge of same-class artifacts whose circles overlap, with no co-visibility test
+# and no cross-class merge. artmap's defaults differ there (artmap.core.params docs
+# every difference); everything else is the same. Use: --config <this file>.
+camera:
+  radius_axes: largest
+lidar:
+  radius_axes: largest
+manager:
+  stabilizer: inline
+  radius_statistic: mean
+  merge_distance_factor: 1.0
+  separate_covisible: false
+  merge_classes: false
