@@ -61,3 +61,23 @@ def test_bad_files(tmp_path: Path) -> None:
     p.write_text("camera: {voxel_size: [")
     with pytest.raises(ConfigError, match="not valid YAML"):
         load_config(p)
+
+
+def test_paper_preset_restores_the_papers_pipeline() -> None:
+    import artmap.sim
+
+    path = Path(artmap.sim.__file__).parent / "configs" / "paper.yaml"
+    paper, ours = load_config(path), ArtmapConfig()
+    assert (paper.camera.radius_axes, paper.lidar.radius_axes) == ("largest", "largest")
+    m = paper.manager
+    assert (m.radius_statistic, m.merge_distance_factor) == ("mean", 1.0)
+    assert not m.separate_covisible and not m.merge_classes
+    # artmap's defaults differ from it exactly there
+    assert (ours.camera.radius_axes, ours.manager.radius_statistic) == ("horizontal", "max")
+    assert ours.manager.separate_covisible and ours.manager.merge_classes
+    assert ours.manager.merge_distance_factor == 1.5
+    assert paper.fusion.surface_offset == 0.0 and ours.fusion.surface_offset == 0.4
+    assert (
+        paper.fusion.acc_c == ours.fusion.acc_c
+        and paper.camera.depth_cluster == ours.camera.depth_cluster
+    )

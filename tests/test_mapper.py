@@ -18,7 +18,13 @@ def plate_frame(K, stamp: int) -> tuple[Frame, list[Detection]]:  # type: ignore
 
 
 def test_save_writes_config_and_version(K, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
-    cfg = config_from_dict({"sensors": "camera", "manager": {"stabilizer": "inline", "window": 4}})
+    cfg = config_from_dict(
+        {
+            "sensors": "camera",
+            "fusion": {"surface_offset": 0.0},  # the plate's surface centroid
+            "manager": {"stabilizer": "inline", "window": 4},
+        }
+    )
     mapper = Mapper(cfg, frame_id="world")
     for i in range(4):
         mapper.process(*plate_frame(K, i * 100_000_000))

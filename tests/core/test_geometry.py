@@ -15,6 +15,7 @@ from artmap.core.geometry import (
     invert_transform,
     pixel_index,
     project,
+    surface_corrected,
     transform_points,
     view_angle,
     wrap_angle,
@@ -135,3 +136,25 @@ def test_wrap_angle_range() -> None:
     assert wrap_angle(3 * math.pi) == pytest.approx(math.pi)
     assert wrap_angle(-math.pi) == pytest.approx(math.pi)
     assert wrap_angle(-3 * math.pi / 2) == pytest.approx(math.pi / 2)
+
+
+def test_surface_correction_moves_away_from_the_camera_horizontally() -> None:
+    # centroid 0.6 m right, 0.3 m up (y down), 0.8 m ahead: horizontal direction (0.6, 0.8);
+    # shift 0.4 * 0.25 = 0.1 m -> (+0.06, +0.08), the height (y) kept
+    p = surface_corrected(np.array([0.6, -0.3, 0.8]), 0.25, 0.4)
+    np.testing.assert_allclose(p, [0.66, -0.3, 0.88])
+    # straight below the camera there is no horizontal direction: unchanged
+    q = surface_corrected(np.array([0.0, 1.5, 0.0]), 0.25, 0.4)
+    np.testing.assert_allclose(q, [0.0, 1.5, 0.0])
+
+
+@settings(max_examples=50, deadline=None)
+@given(x=st.floats(-20, 20), z=st.floats(0.05, 20), r=st.floats(0.01, 2.0), k=st.floats(0.0, 1.5))
+def test_surface_correction_shift_is_k_rho_along_the_ray(
+    x: float, z: float, r: float, k: float
+) -> None:
+    p = np.array([x, 0.4, z])
+    q = surface_corrected(p, r, k)
+    assert math.hypot(*(q - p)[[0, 2]]) == pytest.approx(k * r, abs=1e-9)
+    assert q[1] == p[1]
+    assert math.hypot(q[0], q[2]) == pytest.approx(math.hypot(x, z) + k * r, abs=1e-9)

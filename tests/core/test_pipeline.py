@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from artmap.core.params import ManagerParams, MapperParams
+from artmap.core.params import FusionParams, ManagerParams, MapperParams
 from artmap.core.pipeline import ArtifactsMapper
 from artmap.core.types import Detection, Frame, Sensor, SensorSetup
 from artmap.errors import InputError
@@ -81,14 +81,24 @@ def test_observation_is_in_the_map_frame_with_eq6_angle(K) -> None:  # type: ign
     depth[200:280, 280:360] = 3.0
     mask = depth > 0
     frame = Frame(stamp=5, intrinsics=K, T_map_camera=T_map_camera, depth=depth)
-    mapper = ArtifactsMapper(MapperParams(manager=ManagerParams(stabilizer="inline")))
-    (o,) = mapper.process(frame, [Detection("box", 0.8, mask)])
+    surface = MapperParams(
+        fusion=FusionParams(surface_offset=0.0), manager=ManagerParams(stabilizer="inline")
+    )
+    (o,) = ArtifactsMapper(surface).process(frame, [Detection("box", 0.8, mask)])
     # plate centre: column 319.5 -> x_c = 0, row 239.5 -> y_c = 0, z_c = 3 -> map (3, 0, 1)
     np.testing.assert_allclose(o.position, [3.0, 0.0, 1.0], atol=5e-3)
     assert o.view_angle == pytest.approx(0.0, abs=2e-3) and o.distance == pytest.approx(
         3.0, abs=5e-3
     )
     assert o.sensors == {Sensor.CAMERA} and o.stamp == 5 and o.score == 0.8
+    # the default surface correction moves it 0.4 rho further along the optical axis
+    # (map +x); rho = 0.5 * (width + depth extent 0) / 2 = width / 4 for the flat plate
+    default = ArtifactsMapper(MapperParams(manager=ManagerParams(stabilizer="inline")))
+    (c,) = default.process(frame, [Detection("box", 0.8, mask)])
+    width = 80 * 3.0 / K.fx  # 80 columns at 3 m
+    assert c.radius == pytest.approx(width / 4, rel=0.05)
+    np.testing.assert_allclose(c.position - o.position, [0.4 * c.radius, 0.0, 0.0], atol=1e-4)
+    np.testing.assert_allclose(c.camera_centroid, o.camera_centroid)  # the raw estimate
 
 
 def test_wrong_mask_shape_raises_or_is_counted(K) -> None:  # type: ignore[no-untyped-def]

@@ -441,7 +441,17 @@ def test_dining_chair_becomes_one_artifact(dining: list[DiningView], frame_name:
     """
     T_map_world = np.eye(4) if frame_name == "pose-file world" else _floor_frame()
     T_map_floor = T_map_world @ invert_transform(_floor_frame())
-    mapper = Mapper(config_from_dict({"sensors": "camera", "manager": {"stabilizer": "inline"}}))
+    # the reference is the mean of the visible box points, so compare the surface centroid
+    # itself (fusion.surface_offset moves it away from the camera; tested in test_geometry)
+    mapper = Mapper(
+        config_from_dict(
+            {
+                "sensors": "camera",
+                "fusion": {"surface_offset": 0.0},
+                "manager": {"stabilizer": "inline"},
+            }
+        )
+    )
     centroids, refs = [], []
     for i, view in enumerate(dining):
         frame = Frame(

@@ -141,3 +141,29 @@ def circular_mean(angles: FloatArray) -> float:
     if len(angles) == 0:
         return 0.0
     return math.atan2(float(np.sin(angles).sum()), float(np.cos(angles).sum()))
+
+
+def surface_corrected(centroid: FloatArray, radius: float, factor: float) -> FloatArray:
+    """Move a surface centroid away from the camera, horizontally, by ``factor * radius``.
+
+    Both sensors only see the near side of an object, so the mean of its points lies
+    between the camera and the object's centre: for an upright cylinder of radius R,
+    by 2R/pi (points uniform over the visible half-surface, as after a voxel grid) to
+    pi R/4 (uniform in image space); for a box seen face-on, by its half depth. The
+    shift is along the viewing direction projected on the optical frame's x-z plane
+    (horizontal for a level camera), so the height is kept and no map "up" is assumed.
+
+    Args:
+        centroid: (3,) centroid, camera optical frame [m].
+        radius: the estimate's rho [m]; factor: the shift in units of rho.
+
+    Returns:
+        (3,) the corrected centroid, camera frame (unchanged straight above or below
+        the camera).
+    """
+    c = np.asarray(centroid, dtype=np.float64)
+    n = math.hypot(c[0], c[2])
+    if n < 1e-9:
+        return c.copy()
+    s = factor * radius / n
+    return np.array([c[0] * (1.0 + s), c[1], c[2] * (1.0 + s)])

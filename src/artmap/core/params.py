@@ -183,16 +183,26 @@ class LidarCentroidParams:
 
 @dataclass(frozen=True)
 class FusionParams:
-    """Distance-based fusion of Eq. (4)-(5); defaults are the paper's experiments (0.3 / 4 / 6 m)."""
+    """Distance-based fusion of Eq. (4)-(5); defaults are the paper's experiments (0.3 / 4 / 6 m).
+
+    ``surface_offset`` (not in the paper): the fused centroid is the mean of the *visible*
+    surface, between the sensor and the object's centre; it is moved away from the camera
+    along the horizontal viewing direction by ``surface_offset * rho``
+    (:func:`artmap.core.geometry.surface_corrected`). 0 turns it off (the paper). The
+    default 0.4 was chosen on simulated runs (office and maze, seeds 0-2, both profiles:
+    median error 0.13 -> 0.07 m; 0.3-0.5 are equally good, 0.75 and more overshoot with
+    noisy radii) and checked on seeds 3-4 (benchmarks/experiment_targets.md).
+    """
 
     __pydantic_config__ = _STRICT
 
     min_c: float = 0.3
     acc_c: float = 4.0
     max_c: float = 6.0
+    surface_offset: float = 0.4
 
     def __post_init__(self) -> None:
-        _non_negative("fusion", min_c=self.min_c)
+        _non_negative("fusion", min_c=self.min_c, surface_offset=self.surface_offset)
         if not (self.min_c <= self.acc_c < self.max_c):
             raise ConfigError(
                 f"fusion: need min_c <= acc_c < max_c, got min_c={self.min_c}, "

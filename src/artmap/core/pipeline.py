@@ -24,7 +24,12 @@ from artmap.core.estimation import (
     lidar_centroid,
 )
 from artmap.core.fusion import FusedEstimate, fuse
-from artmap.core.geometry import base_from_camera, transform_point, view_angle
+from artmap.core.geometry import (
+    base_from_camera,
+    surface_corrected,
+    transform_point,
+    view_angle,
+)
 from artmap.core.manager import ArtifactsManager
 from artmap.core.params import MapperParams
 from artmap.core.types import Artifact, Detection, Frame, Observation, SensorSetup
@@ -186,7 +191,10 @@ class ArtifactsMapper:
         partial: bool = False,
     ) -> Observation:
         T = frame.T_map_camera
-        position = transform_point(T, fused.centroid)
+        centroid = fused.centroid
+        if self.params.fusion.surface_offset > 0:
+            centroid = surface_corrected(centroid, fused.radius, self.params.fusion.surface_offset)
+        position = transform_point(T, centroid)
         return Observation(
             class_name=det.class_name,
             position=position,

@@ -1,8 +1,8 @@
 # The paper's pipeline as written (Rollo et al., Sections III-A/B), for comparisons:
 # radius from the two largest of the x/y/z extents, the moving-average radius, and the
-# final merge of same-class artifacts whose circles overlap, with no co-visibility test
-# and no cross-class merge. artmap's defaults differ there (artmap.core.params docs
-# every difference); everything else is the same. Use: --config <this file>.
+# final merge of same-class artifacts whose circles overlap (no co-visibility test, no
+# cross-class merge), and the surface centroid left where it is. artmap's defaults differ
+# there (artmap.core.params documents each); the rest is the same. Use: --config <file>.
 camera:
   radius_axes: largest
 lidar:
@@ -13,3 +13,5 @@ manager:
   merge_distance_factor: 1.0
   separate_covisible: false
   merge_classes: false
+fusion:
+  surface_offset: 0.0
