@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from artmap.core.estimation import CentroidEstimate
-from artmap.core.fusion import fuse, fusion_weight
+from artmap.core.fusion import consistent, fuse, fusion_weight
 from artmap.core.params import FusionParams
 from artmap.core.types import Sensor, SensorSetup
 
@@ -103,3 +103,44 @@ def test_distance_is_dist_c() -> None:
     assert (
         out is not None and out.distance == pytest.approx(5.0) and out.weight == pytest.approx(0.5)
     )
+
+
+def test_consistency_gate_drops_sensors_that_saw_different_things() -> None:
+    p = FusionParams()  # gate 1.5 m + the larger radius
+    cam = est_at(5.0, radius=0.3)
+    # lidar 1.7 m further: 1.7 <= 1.5 + 0.3 -> consistent
+    assert consistent(cam, est_at(6.7, radius=0.2), p)
+    # lidar on the wall 3 m behind: 3.0 > 1.5 + 0.3 -> inconsistent
+    assert not consistent(cam, est_at(8.0, radius=0.2), p)
+    # a big lidar radius (0.9) widens the gate: 2.3 <= 1.5 + 0.9
+    assert consistent(cam, est_at(7.3, radius=0.9), p)
+    # nothing to compare, or the gate off (the paper): always consistent
+    assert consistent(cam, None, p) and consistent(None, est_at(8.0), p)
+    assert consistent(cam, est_at(8.0), FusionParams(consistency_gate=None))
+
+
+def test_pipeline_counts_inconsistent_observations(K) -> None:  # type: ignore[no-untyped-def]
+    from artmap.core.params import ManagerParams, MapperParams
+    from artmap.core.pipeline import ArtifactsMapper
+    from artmap.core.types import Detection, Frame
+
+    # a plate 4.5 m ahead in the depth image; the lidar's points in the mask are 3 m behind it
+    depth = np.zeros(K.shape, np.float32)
+    depth[200:280, 280:360] = 4.5
+    mask = depth > 0
+    u, v = np.meshgrid(np.arange(282, 358, 4), np.arange(202, 278, 4))
+    z = 7.5
+    pts = np.stack([(u.ravel() + 0.5 - K.cx) * z / K.fx, (v.ravel() + 0.5 - K.cy) * z / K.fy,
+                    np.full(u.size, z)], axis=1)  # fmt: skip
+    frame = Frame(stamp=0, intrinsics=K, T_map_camera=np.eye(4), depth=depth,
+                  lidar_points=pts, T_camera_lidar=np.eye(4))  # fmt: skip
+    params = MapperParams(manager=ManagerParams(stabilizer="inline"))
+    mapper = ArtifactsMapper(params)
+    assert mapper.process(frame, [Detection("plate", 0.9, mask)]) == []
+    assert mapper.stats.inconsistent == 1
+    # the paper's fusion averages them instead (xi = 0.75 at 4.5 m)
+    paper = MapperParams(
+        fusion=FusionParams(consistency_gate=None), manager=ManagerParams(stabilizer="inline")
+    )
+    (o,) = ArtifactsMapper(paper).process(frame, [Detection("plate", 0.9, mask)])
+    assert o.sensors == {Sensor.CAMERA, Sensor.LIDAR}

@@ -226,6 +226,14 @@ def register(app: typer.Typer) -> None:
             Path | None, typer.Option("--config", "-c", help="Mapper config YAML.")
         ] = None,
         pictures: Annotated[bool, typer.Option(help="Write a map.png per run.")] = True,
+        baseline: Annotated[
+            Path | None,
+            typer.Option(
+                "--baseline",
+                help="A second mapper config (e.g. src/artmap/sim/configs/paper.yaml), "
+                "run as fusion on the same frames and reported as 'fusion-baseline'.",
+            ),
+        ] = None,
     ) -> None:
         """The paper's protocol: worlds x seeds x (camera, lidar, fusion), per profile;
         prints Table I and the found / correct percentages beside the paper's figures."""
@@ -244,9 +252,10 @@ def register(app: typer.Typer) -> None:
         for p in profiles:
             load_profile(p)
         cfg = _config(config)
+        base = _config(baseline) if baseline is not None else None
         tasks = make_tasks(
             out, worlds=worlds, seeds=range(seeds), profiles=profiles, config=cfg,
-            workers=workers, pictures=pictures,
+            workers=workers, pictures=pictures, baseline=base,
         )  # fmt: skip
         t0 = time.perf_counter()
         with _progress("{task.fields[last]}") as progress:
@@ -264,7 +273,7 @@ def register(app: typer.Typer) -> None:
             console.print(
                 rich_table(
                     setups,
-                    f"profile {prof}: {len(tasks) // len(profiles)} runs x 3 configurations",
+                    f"profile {prof}: {len(tasks) // len(profiles)} runs x {len(setups)} configurations",
                     paper_of.get(prof),
                 )
             )

@@ -24,6 +24,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from artmap.core.estimation import CentroidEstimate
 from artmap.core.params import FusionParams
 from artmap.core.types import FloatArray, Sensor, SensorSetup
@@ -76,6 +78,20 @@ def fuse(
     centroid = xi * camera.centroid + (1.0 - xi) * lidar.centroid
     radius = xi * camera.radius + (1.0 - xi) * lidar.radius
     return FusedEstimate(centroid, radius, d, _BOTH, xi)
+
+
+def consistent(
+    camera: CentroidEstimate | None, lidar: CentroidEstimate | None, params: FusionParams
+) -> bool:
+    """Whether the camera and lidar centroids agree (``FusionParams.consistency_gate``).
+
+    True when either is missing or the gate is off; otherwise whether
+    ``|X_C - X_L| <= consistency_gate + max(rho_C, rho_L)`` (camera frame, metres).
+    """
+    if camera is None or lidar is None or params.consistency_gate is None:
+        return True
+    d = float(np.linalg.norm(camera.centroid - lidar.centroid))
+    return d <= params.consistency_gate + max(camera.radius, lidar.radius)
 
 
 def _single(

@@ -200,9 +200,12 @@ class FusionParams:
     acc_c: float = 4.0
     max_c: float = 6.0
     surface_offset: float = 0.4
+    consistency_gate: float | None = 1.5
 
     def __post_init__(self) -> None:
         _non_negative("fusion", min_c=self.min_c, surface_offset=self.surface_offset)
+        if self.consistency_gate is not None:
+            _non_negative("fusion", consistency_gate=self.consistency_gate)
         if not (self.min_c <= self.acc_c < self.max_c):
             raise ConfigError(
                 f"fusion: need min_c <= acc_c < max_c, got min_c={self.min_c}, "

@@ -23,7 +23,7 @@ from artmap.core.estimation import (
     camera_centroid,
     lidar_centroid,
 )
-from artmap.core.fusion import FusedEstimate, fuse
+from artmap.core.fusion import FusedEstimate, consistent, fuse
 from artmap.core.geometry import (
     base_from_camera,
     surface_corrected,
@@ -50,6 +50,7 @@ class MapperStats:
     filtered_truncated: int = 0
     invalid_detections: int = 0
     no_estimate: int = 0
+    inconsistent: int = 0
     observations: int = 0
     skip_reasons: dict[str, int] = field(default_factory=dict)
 
@@ -127,6 +128,11 @@ class ArtifactsMapper:
             x_l = (
                 lidar_centroid(projection, det.mask, self.params.lidar) if len(projection) else None
             )
+            if self.params.sensors is SensorSetup.FUSION and not consistent(
+                x_c, x_l, self.params.fusion
+            ):
+                self.stats.inconsistent += 1  # the sensors saw different things
+                continue
             fused = fuse(x_c, x_l, self.params.sensors, self.params.fusion)
             if fused is None:
                 self.stats.no_estimate += 1

@@ -21,6 +21,7 @@ from artmap.eval.metrics import RunEvaluation, aggregate
 log = logging.getLogger(__name__)
 
 SETUPS = ("camera", "lidar", "fusion")
+BASELINE = "fusion-baseline"  # the setup name of ``--baseline``'s fusion mapper
 
 
 @dataclass(frozen=True)
@@ -36,6 +37,7 @@ class Task:
     nthreads: int = 1
     metric: str = "xy"
     pictures: bool = True
+    baseline: dict[str, Any] | None = None  # a second fusion config, mapped as BASELINE
 
     @property
     def label(self) -> str:
@@ -61,6 +63,10 @@ def run_task(task: Task) -> TaskResult:
 
     t0 = time.perf_counter()
     cfg = config_from_dict(task.config, "<experiment config>") if task.config else None
+    variants = {}
+    if task.baseline is not None:
+        base = config_to_dict(config_from_dict(task.baseline, "<baseline config>"))
+        variants[BASELINE] = config_from_dict({**base, "sensors": "fusion"}, "<baseline config>")
     run = simulate(
         load_world(task.world),
         load_profile(task.profile),
@@ -68,10 +74,11 @@ def run_task(task: Task) -> TaskResult:
         setups=task.setups,
         config=cfg,
         nthreads=task.nthreads,
+        variants=variants,
     )
     evs = {
         s: write_setup(Path(task.out) / s, run, s, picture=task.pictures, metric=task.metric)
-        for s in task.setups
+        for s in (*task.setups, *variants)
     }
     return TaskResult(task, evs, run.frames, time.perf_counter() - t0)
 
@@ -96,9 +103,15 @@ def make_tasks(
     workers: int = 2,
     metric: str = "xy",
     pictures: bool = True,
+    baseline: ArtmapConfig | None = None,
 ) -> list[Task]:
-    """The protocol's tasks; each writes into ``out/<profile>/<world>-s<seed>/<setup>/``."""
+    """The protocol's tasks; each writes into ``out/<profile>/<world>-s<seed>/<setup>/``.
+
+    ``baseline``: a second fusion configuration mapped on the same frames (e.g. the paper's
+    pipeline), written and reported as the setup ``fusion-baseline``.
+    """
     data = config_to_dict(config) if config is not None else None
+    base = config_to_dict(baseline) if baseline is not None else None
     nthreads = 1 if workers > 1 else 0
     return [
         Task(
@@ -111,6 +124,7 @@ def make_tasks(
             nthreads=nthreads,
             metric=metric,
             pictures=pictures,
+            baseline=base,
         )
         for p in profiles
         for w in worlds

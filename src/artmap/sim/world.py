@@ -166,12 +166,40 @@ class Tour(_Model):
         return self
 
 
+class Coverage(_Model):
+    """Detours towards objects the route barely sees (:mod:`artmap.sim.coverage`).
+
+    Attributes:
+        enabled: plan the detours (off: the route as drawn).
+        min_views: an object viewed from fewer route samples than this gets a detour.
+        view_range: a sample views an object within this distance [m].
+        fov_deg: ... and within this field of view around the heading [deg].
+        step: route sampling step [m].
+        stop_distance: the detour stops this far from the object's centre (at least its
+            radius + robot_radius + 0.3 m) [m].
+        robot_radius: clearance the detour keeps from walls, obstacles and objects [m].
+        min_approach: a shorter drive towards the object ends with a full turn [m].
+        max_detours: at most this many detours per run.
+    """
+
+    enabled: bool = False
+    min_views: int = Field(15, ge=1)
+    view_range: float = Field(6.0, gt=0.0)
+    fov_deg: float = Field(80.0, gt=0.0, le=360.0)
+    step: float = Field(0.15, gt=0.0)
+    stop_distance: float = Field(1.5, gt=0.0)
+    robot_radius: float = Field(0.35, ge=0.0)
+    min_approach: float = Field(2.0, ge=0.0)
+    max_detours: int = Field(30, ge=0)
+
+
 class PathSpec(_Model):
     """The robot path: ``waypoints`` (fixed) or ``tour`` (random per seed).
 
     Attributes:
         speed: forward speed [m/s]; turn_rate: in-place turning speed [rad/s].
         scan_at_start: turn a full circle at the first waypoint.
+        coverage: detours towards objects the route barely sees (off by default).
     """
 
     waypoints: list[Vec2] | None = None
@@ -179,6 +207,7 @@ class PathSpec(_Model):
     speed: float = Field(0.5, gt=0.0, le=5.0)
     turn_rate: float = Field(0.8, gt=0.0, le=10.0)
     scan_at_start: bool = False
+    coverage: Coverage = Field(default_factory=Coverage)
 
     @model_validator(mode="after")
     def _one(self) -> PathSpec:
@@ -617,4 +646,10 @@ def instantiate(spec: WorldSpec, seed: int) -> WorldInstance:
     rng = np.random.default_rng([seed, 0x5EED])
     plan = plan_path(spec, rng)
     objects = _place_objects(spec, rng, plan, spec.name)
+    cov = spec.path.coverage
+    if cov.enabled:
+        from artmap.sim.coverage import CoverageParams, plan_detours
+
+        params = CoverageParams(**cov.model_dump(exclude={"enabled"}))
+        plan, _ = plan_detours(spec, plan, objects, params)
     return WorldInstance(spec, seed, tuple(objects), plan)

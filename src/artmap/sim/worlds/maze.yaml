@@ -61,6 +61,8 @@ random_objects:
 path:
   speed: 0.7
   turn_rate: 1.2
+  # drive up to the objects the tour barely sees (artmap.sim.coverage; docs/simulator.md)
+  coverage: {enabled: true, min_views: 5}
   tour:
     nodes:
       c00: [3, 3]

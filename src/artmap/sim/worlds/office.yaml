@@ -39,6 +39,8 @@ random_objects:
 path:
   speed: 0.7
   turn_rate: 1.2
+  # drive up to the objects the tour barely sees (artmap.sim.coverage; docs/simulator.md)
+  coverage: {enabled: true, min_views: 5}
   tour:
     nodes:
       corridor_west: [1.0, 7.0]
