@@ -3,7 +3,8 @@
 Components are the core's plain-value parameter dataclasses
 (:mod:`artmap.core.params`), validated by pydantic: unknown keys, wrong types
 and out-of-range values fail at load time with a message naming the field.
-Defaults are the paper's.
+Defaults are the paper's, with artmap's documented refinements on (see
+:mod:`artmap.core.params`; ``artmap/sim/configs/paper.yaml`` turns them off).
 """
 
 from __future__ import annotations

@@ -1,5 +1,10 @@
 """Plain-value parameters of the core components, with the paper's defaults.
 
+Where artmap refines the paper (depth clusters, the consistency gate and the surface
+correction of the fusion, the horizontal and max radius, the co-visibility-aware final
+merge with a class majority), the refinement is on by default and documented on its
+field; ``artmap/sim/configs/paper.yaml`` switches them off.
+
 These are frozen stdlib dataclasses that validate themselves in
 ``__post_init__`` (raising :class:`artmap.errors.ConfigError`), so the core
 receives plain, checked values and never reads a config file. The YAML-facing
