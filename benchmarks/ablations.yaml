@@ -5,21 +5,21 @@ paper: src/artmap/sim/configs/paper.yaml
   from: src/artmap/sim/configs/paper.yaml
   camera: {radius_axes: horizontal}
   lidar: {radius_axes: horizontal}
-"+ max radius":
+"+ upper-quartile radius":
   from: src/artmap/sim/configs/paper.yaml
   camera: {radius_axes: horizontal}
   lidar: {radius_axes: horizontal}
-  manager: {radius_statistic: max}
+  manager: {radius_statistic: upper_quartile}
 "+ co-visibility":
   from: src/artmap/sim/configs/paper.yaml
   camera: {radius_axes: horizontal}
   lidar: {radius_axes: horizontal}
-  manager: {radius_statistic: max, separate_covisible: true}
-"+ merge factor 1.5":
+  manager: {radius_statistic: upper_quartile, separate_covisible: true}
+"+ merge factor 1.75":
   from: src/artmap/sim/configs/paper.yaml
   camera: {radius_axes: horizontal}
   lidar: {radius_axes: horizontal}
-  manager: {radius_statistic: max, separate_covisible: true, merge_distance_factor: 1.5}
+  manager: {radius_statistic: upper_quartile, separate_covisible: true, merge_distance_factor: 1.75}
 "+ class merge":
   fusion: {surface_offset: 0.0, consistency_gate: null}
 "+ surface offset":
@@ -27,6 +27,7 @@ paper: src/artmap/sim/configs/paper.yaml
 defaults (+ consistency gate): {}
 "defaults - class merge": {manager: {merge_classes: false}}
 "defaults - co-visibility": {manager: {separate_covisible: false}}
-"defaults - max radius": {manager: {radius_statistic: mean}}
+"defaults - upper-quartile radius": {manager: {radius_statistic: mean}}
+"defaults, max radius": {manager: {radius_statistic: max}}
 "defaults - horizontal radius": {camera: {radius_axes: largest}, lidar: {radius_axes: largest}}
 "defaults - surface offset": {fusion: {surface_offset: 0.0}}

@@ -73,9 +73,12 @@ def test_paper_preset_restores_the_papers_pipeline() -> None:
     assert (m.radius_statistic, m.merge_distance_factor) == ("mean", 1.0)
     assert not m.separate_covisible and not m.merge_classes
     # artmap's defaults differ from it exactly there
-    assert (ours.camera.radius_axes, ours.manager.radius_statistic) == ("horizontal", "max")
+    assert (ours.camera.radius_axes, ours.manager.radius_statistic) == (
+        "horizontal",
+        "upper_quartile",
+    )
     assert ours.manager.separate_covisible and ours.manager.merge_classes
-    assert ours.manager.merge_distance_factor == 1.5
+    assert ours.manager.merge_distance_factor == 1.75
     assert paper.fusion.surface_offset == 0.0 and ours.fusion.surface_offset == 0.4
     assert paper.fusion.consistency_gate is None and ours.fusion.consistency_gate == 1.5
     assert (

@@ -341,3 +341,26 @@ def test_paper_merge_has_no_class_vote() -> None:
     m.update([obs(0.05, r=0.3, cls="vase", t=0.1 + 0.2 * i) for i in range(4)])
     m.stabilize()
     assert m.merge_overlapping() == 0 and len(m.stable_artifacts()) == 2
+
+
+def test_upper_quartile_radius_ignores_one_noisy_view() -> None:
+    # ten views: radii 0.30 .. 0.48 plus one noisy 1.50; sorted index (3 * 9) // 4 = 6 -> 0.42
+    radii = [0.30, 0.32, 0.34, 0.36, 0.38, 0.40, 0.42, 0.44, 0.46, 1.50]
+    t = ArtifactTrack(1, obs(0.0, r=radii[0]), window=10, radius_statistic="upper_quartile")
+    for r in radii[1:]:
+        t.add(obs(0.0, r=r))
+    assert t.radius == pytest.approx(0.42)
+    assert t.mean_radius == pytest.approx(sum(radii) / 10)  # 0.492: the association gate
+
+
+def test_association_gates_with_the_mean_radius() -> None:
+    # a couch track with views of radius 0.3 and one of 1.4: its max radius would be 1.4,
+    # but an observation 1.0 m away is only associated within the mean (0.41) -> a new track
+    m = ArtifactsManager(inline(window=10, radius_statistic="max", use_observation_radius=False))
+    (a,) = set(
+        m.update([obs(0.0, r=r, cls="couch", t=0.2 * i) for i, r in enumerate([0.3] * 9 + [1.4])])
+    )
+    (b,) = m.update([obs(1.0, r=0.3, cls="couch", t=5.0)])
+    assert b != a
+    (c,) = m.update([obs(0.3, r=0.3, cls="couch", t=5.2)])
+    assert c == a  # 0.3 m < 0.41 m

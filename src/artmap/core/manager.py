@@ -76,9 +76,11 @@ class ArtifactTrack:
         "id",
         "last_seen",
         "mean",
+        "mean_radius",
         "n_obs",
         "radius",
         "radius_max",
+        "radius_stat",
         "sensor_counts",
         "stable",
         "stamps",
@@ -90,7 +92,8 @@ class ArtifactTrack:
     def __init__(
         self, track_id: int, obs: Observation, window: int, radius_statistic: str = "mean"
     ) -> None:
-        self.radius_max = radius_statistic == "max"
+        self.radius_max = radius_statistic != "mean"  # merged tracks keep the larger radius
+        self.radius_stat = radius_statistic
         self.id = track_id
         self.class_name = obs.class_name
         # (x, y, z, radius, view angle, cos angle, sin angle) per observation
@@ -106,6 +109,7 @@ class ArtifactTrack:
         self.cell: tuple[str, int, int, int] | None = None
         self.mean = (0.0, 0.0, 0.0)
         self.radius = 0.0
+        self.mean_radius = 0.0  # the moving average of the radii: the association gate
         self.variance = 0.0
         self.view_angle = 0.0
         self._add(obs, *_xyz(obs.position))
@@ -143,7 +147,14 @@ class ArtifactTrack:
             dx, dy, dz = x - mx, y - my, z - mz
             var += dx * dx + dy * dy + dz * dz
         self.mean = (mx, my, mz)
-        self.radius = max(w[3] for w in window) if self.radius_max else sr / n
+        self.mean_radius = sr / n
+        if self.radius_stat == "mean":
+            self.radius = sr / n
+        elif self.radius_stat == "max":
+            self.radius = max(w[3] for w in window)
+        else:  # upper quartile: the fuller views, robust to one or two noisy ones
+            radii = sorted(w[3] for w in window)
+            self.radius = radii[(3 * (n - 1)) // 4]
         self.variance = var / n
         self.view_angle = math.atan2(ss, sc)
 
@@ -289,7 +300,8 @@ class ArtifactsManager:
 
     # ------------------------------------------------------------------ association
     def _association_radius(self, track: ArtifactTrack, obs: Observation) -> float:
-        r = max(track.radius, obs.radius) if self.params.use_observation_radius else track.radius
+        r = track.mean_radius
+        r = max(r, obs.radius) if self.params.use_observation_radius else r
         return min(max(r, self.params.min_association_radius), self.params.max_association_radius)
 
     def _associate(self, obs: Observation) -> ArtifactTrack | None:
@@ -321,7 +333,7 @@ class ArtifactsManager:
                     for track in bucket:
                         mx, my, mz = track.mean
                         d2 = (mx - px) ** 2 + (my - py) ** 2 + (mz - pz) ** 2
-                        r = track.radius
+                        r = track.mean_radius
                         if r_obs > r:
                             r = r_obs
                         r = min(max(r, r_min), r_max)
@@ -572,6 +584,7 @@ def _absorb(keep: ArtifactTrack, gone: ArtifactTrack) -> None:
         keep.radius = max(keep.radius, gone.radius)
     else:
         keep.radius = (wa * keep.radius + wb * gone.radius) / w
+    keep.mean_radius = (wa * keep.mean_radius + wb * gone.mean_radius) / w
     keep.variance = (wa * keep.variance + wb * gone.variance) / w
     keep.view_angle = circular_mean_weighted((keep.view_angle, gone.view_angle), (wa, wb))
     keep.n_obs = w

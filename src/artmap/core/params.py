@@ -1,7 +1,7 @@
 """Plain-value parameters of the core components, with the paper's defaults.
 
 Where artmap refines the paper (depth clusters, the consistency gate and the surface
-correction of the fusion, the horizontal and max radius, the co-visibility-aware final
+correction of the fusion, the horizontal and upper-quartile radius, the co-visibility-aware final
 merge with a class majority), the refinement is on by default and documented on its
 field; ``artmap/sim/configs/paper.yaml`` switches them off.
 
@@ -243,13 +243,17 @@ class ManagerParams:
         merge_on_finalize: run the final XY-overlap merge of stable artifacts.
         merge_distance_factor: same-class artifacts merge when their XY distance
             is below this times the sum of their radii (1.0: the circles overlap, the
-            paper; default 1.5, safe only together with ``separate_covisible``).
+            paper; default 1.75, safe only together with ``separate_covisible``).
         radius_statistic: an artifact's radius rho: ``"mean"`` of the window's
-            observation radii (the paper's moving average) or their ``"max"`` (default).
-            A view of part of an object (one end of a couch seen close up or past an
-            occluder, a self-occluded oblique view) under-sizes it; the largest recent
-            view is the best bound on the object's extent, and the final merge needs it
-            to join the artifacts that the two ends of a long object leave behind.
+            observation radii (the paper's moving average), their ``"max"``, or their
+            ``"upper_quartile"`` (default). A view of part of an object (one end of a
+            couch seen close up or past an occluder, a self-occluded oblique view)
+            under-sizes it, so the fuller views are the better bound on the object's
+            extent, and the final merge needs it to join the artifacts that the two ends
+            of a long object leave behind; the upper quartile ignores the one or two
+            views that noise (far depth, a misaligned scan) made too big, which the max
+            would let merge neighbours. Association always gates with the moving-average
+            radius (the paper's), so a big radius never widens the gate.
         separate_covisible: never merge two artifacts that were observed in the same
             frame (default): the segmenter returned two masks there, so they are two
             objects, however close. Fragments of one object (its two ends, seen on
@@ -275,8 +279,8 @@ class ManagerParams:
     stabilizer_period: float = 0.05
     stabilizer: Literal["thread", "inline"] = "thread"
     merge_on_finalize: bool = True
-    merge_distance_factor: float = 1.5
-    radius_statistic: Literal["mean", "max"] = "max"
+    merge_distance_factor: float = 1.75
+    radius_statistic: Literal["mean", "max", "upper_quartile"] = "upper_quartile"
     separate_covisible: bool = True
     merge_classes: bool = True
 
