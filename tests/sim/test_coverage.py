@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from artmap.sim.coverage import CoverageParams, plan_detours, view_counts
+from artmap.sim.coverage import plan_detours, view_counts
 from artmap.sim.trajectory import Trajectory
-from artmap.sim.world import instantiate, load_world, world_from_dict
+from artmap.sim.world import Coverage, instantiate, load_world, world_from_dict
 
 # a 12 x 8 m room; the robot drives along y = 2 from x = 1 to x = 11 and back. A plant
 # at (6, 6) is 4 m beside the path: always 90 deg off the heading, never in view.
@@ -25,7 +25,7 @@ ROOM = {
     "objects": [{"class": "plant", "position": [6.0, 6.0]}],
     "path": {"waypoints": [[1.0, 2.0], [11.0, 2.0], [1.0, 2.0]], "speed": 0.5, "turn_rate": 1.0},
 }
-PARAMS = CoverageParams(min_views=5, view_range=6.0, fov_deg=80.0, step=0.15)
+PARAMS = Coverage(enabled=True, min_views=5, view_range=6.0, fov_deg=80.0, step=0.15)
 
 
 def room(**extra: object) -> dict:
@@ -110,7 +110,7 @@ def test_coverage_changes_the_route_not_the_objects() -> None:
     assert [o.position for o in a.objects] == [o.position for o in b.objects]
     assert len(a.plan.waypoints) > len(b.plan.waypoints)
     assert instantiate(spec, 1).plan == a.plan  # deterministic
-    before = view_counts(off, b.plan, b.objects, CoverageParams(min_views=5))
-    after = view_counts(spec, a.plan, a.objects, CoverageParams(min_views=5))
+    before = view_counts(off, b.plan, b.objects, Coverage(enabled=True, min_views=5))
+    after = view_counts(spec, a.plan, a.objects, Coverage(enabled=True, min_views=5))
     # (a split segment may shift a sample: +-1)
     assert (after >= before - 1).all() and (after[before < 5] > before[before < 5]).all()

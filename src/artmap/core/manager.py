@@ -29,8 +29,9 @@ import logging
 import math
 import threading
 from collections import OrderedDict, deque
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -79,7 +80,6 @@ class ArtifactTrack:
         "mean_radius",
         "n_obs",
         "radius",
-        "radius_max",
         "radius_stat",
         "sensor_counts",
         "stable",
@@ -90,9 +90,12 @@ class ArtifactTrack:
     )
 
     def __init__(
-        self, track_id: int, obs: Observation, window: int, radius_statistic: str = "mean"
+        self,
+        track_id: int,
+        obs: Observation,
+        window: int,
+        radius_statistic: Literal["mean", "max", "upper_quartile"] = "mean",
     ) -> None:
-        self.radius_max = radius_statistic != "mean"  # merged tracks keep the larger radius
         self.radius_stat = radius_statistic
         self.id = track_id
         self.class_name = obs.class_name
@@ -487,48 +490,24 @@ def merge_overlapping(
     (each artifact at most once per round), positions, radii and angles
     weighted by observation count; rounds repeat until nothing overlaps. This
     avoids chaining a row of touching objects into one through transitivity.
+    ``respect_covisibility``: a pair observed in a common frame never merges.
 
     Returns:
         (the surviving tracks, the number of merges).
     """
-    from scipy.spatial import cKDTree  # scipy is a core dependency; imported where used
-
     by_class: dict[str, list[ArtifactTrack]] = {}
     for t in tracks:
         by_class.setdefault(t.class_name, []).append(t)
     out: list[ArtifactTrack] = []
     merges = 0
     for group in by_class.values():
-        while len(group) > 1:
-            xy = np.array([t.mean[:2] for t in group])
-            radii = np.array([t.radius for t in group])
-            tree = cKDTree(xy)
-            pairs = tree.query_pairs(
-                r=2.0 * distance_factor * float(radii.max()), output_type="ndarray"
-            )
-            if len(pairs) == 0:
-                break
-            d = np.linalg.norm(xy[pairs[:, 0]] - xy[pairs[:, 1]], axis=1)
-            overlap = d < distance_factor * (radii[pairs[:, 0]] + radii[pairs[:, 1]])
-            pairs, d = pairs[overlap], d[overlap]
-            if len(pairs) == 0:
-                break
-            used: set[int] = set()
-            absorbed: set[int] = set()
-            for i, j in pairs[np.argsort(d, kind="stable")].tolist():
-                if i in used or j in used:
-                    continue
-                if respect_covisibility and not group[i].stamps.isdisjoint(group[j].stamps):
-                    continue  # seen as two instances in one frame: two objects
-                used.update((i, j))
-                keep, gone = (i, j) if group[i].n_obs >= group[j].n_obs else (j, i)
-                _absorb(group[keep], group[gone])
-                absorbed.add(gone)
-                merges += 1
-            if not absorbed:
-                break  # what still overlaps was seen side by side in one frame
-            group = [t for k, t in enumerate(group) if k not in absorbed]
-        out.extend(group)
+        kept, n = _merge_rounds(
+            group,
+            lambda ri, rj: distance_factor * (ri + rj),
+            (lambda a, b: a.stamps.isdisjoint(b.stamps)) if respect_covisibility else None,
+        )
+        out.extend(kept)
+        merges += n
     return out, merges
 
 
@@ -543,34 +522,48 @@ def merge_class_conflicts(tracks: list[ArtifactTrack]) -> tuple[list[ArtifactTra
     Returns:
         (the surviving tracks, the number of merges).
     """
-    from scipy.spatial import cKDTree
+    return _merge_rounds(
+        list(tracks),
+        np.maximum,
+        lambda a, b: a.class_name != b.class_name and a.stamps.isdisjoint(b.stamps),
+    )
 
-    group = list(tracks)
+
+def _merge_rounds(
+    group: list[ArtifactTrack],
+    reach: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    allowed: Callable[[ArtifactTrack, ArtifactTrack], bool] | None,
+) -> tuple[list[ArtifactTrack], int]:
+    """Greedy merge rounds: pairs closer on the XY plane than ``reach(rho_i, rho_j)`` and
+    ``allowed`` merge, closest first, each artifact once per round, into the one with more
+    observations; until a round merges nothing."""
+    from scipy.spatial import cKDTree  # scipy is a core dependency; imported where used
+
     merges = 0
     while len(group) > 1:
         xy = np.array([t.mean[:2] for t in group])
         radii = np.array([t.radius for t in group])
-        pairs = cKDTree(xy).query_pairs(r=float(radii.max()), output_type="ndarray")
+        r_max = float(reach(radii.max(keepdims=True), radii.max(keepdims=True))[0])
+        pairs = cKDTree(xy).query_pairs(r=r_max, output_type="ndarray")
         if len(pairs) == 0:
             break
         d = np.linalg.norm(xy[pairs[:, 0]] - xy[pairs[:, 1]], axis=1)
-        ok = d < np.maximum(radii[pairs[:, 0]], radii[pairs[:, 1]])
-        pairs, d = pairs[ok], d[ok]
+        close = d < reach(radii[pairs[:, 0]], radii[pairs[:, 1]])
+        pairs, d = pairs[close], d[close]
         used: set[int] = set()
         absorbed: set[int] = set()
         for i, j in pairs[np.argsort(d, kind="stable")].tolist():
-            a, b = group[i], group[j]
-            if i in used or j in used or a.class_name == b.class_name:
+            if i in used or j in used:
                 continue
-            if not a.stamps.isdisjoint(b.stamps):
-                continue
+            if allowed is not None and not allowed(group[i], group[j]):
+                continue  # e.g. seen as two instances in one frame: two objects
             used.update((i, j))
-            keep, gone = (i, j) if a.n_obs >= b.n_obs else (j, i)
+            keep, gone = (i, j) if group[i].n_obs >= group[j].n_obs else (j, i)
             _absorb(group[keep], group[gone])
             absorbed.add(gone)
             merges += 1
         if not absorbed:
-            break
+            break  # what still overlaps may not merge
         group = [t for k, t in enumerate(group) if k not in absorbed]
     return group, merges
 
@@ -580,7 +573,7 @@ def _absorb(keep: ArtifactTrack, gone: ArtifactTrack) -> None:
     wa, wb = keep.n_obs, gone.n_obs
     w = wa + wb
     keep.mean = tuple((wa * a + wb * b) / w for a, b in zip(keep.mean, gone.mean, strict=True))  # type: ignore[assignment]
-    if keep.radius_max:
+    if keep.radius_stat != "mean":  # a bound on the extent: the larger one
         keep.radius = max(keep.radius, gone.radius)
     else:
         keep.radius = (wa * keep.radius + wb * gone.radius) / w

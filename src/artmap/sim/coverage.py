@@ -30,15 +30,16 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
 from artmap.sim.world import (
+    Coverage,
     PathPlan,
     Rect,
     SimObject,
     WorldSpec,
+    obstacle_rect,
     rects_overlap,
     segment_rect,
     wall_rect,
@@ -48,20 +49,6 @@ log = logging.getLogger(__name__)
 
 _WALL = -1  # grid value of walls and obstacles; objects store their id, free is 0
 _CELL = 0.05  # [m]
-
-
-@dataclass(frozen=True)
-class CoverageParams:
-    """Plain values of ``path.coverage`` (see :class:`artmap.sim.world.Coverage`)."""
-
-    min_views: int = 15
-    view_range: float = 6.0
-    fov_deg: float = 80.0
-    step: float = 0.15
-    stop_distance: float = 1.5
-    robot_radius: float = 0.35
-    min_approach: float = 2.0
-    max_detours: int = 30
 
 
 class _Grid:
@@ -77,8 +64,7 @@ class _Grid:
         for w in spec.walls:
             self._fill(wall_rect(w), _WALL, w.height)
         for o in spec.obstacles:
-            r = Rect(o.position[0], o.position[1], o.size[0] / 2, o.size[1] / 2, o.yaw)
-            self._fill(r, _WALL, o.size[2])
+            self._fill(obstacle_rect(o), _WALL, o.size[2])
         for obj in objects:
             self._fill(obj.rect(), obj.id, obj.size[2])
 
@@ -167,10 +153,14 @@ def _samples(
 
 
 def view_counts(
-    spec: WorldSpec, plan: PathPlan, objects: Sequence[SimObject], params: CoverageParams
+    spec: WorldSpec,
+    plan: PathPlan,
+    objects: Sequence[SimObject],
+    params: Coverage,
+    grid: _Grid | None = None,
 ) -> np.ndarray:
     """How many route samples view each object (module docstring, step 1); (N,) ints."""
-    grid = _Grid(spec, objects)
+    grid = grid or _Grid(spec, objects)
     pos, head, _, _ = _samples(plan, params.step, _turn_step(spec, params))
     counts = np.zeros(len(objects), dtype=np.int64)
     half = math.radians(params.fov_deg) / 2
@@ -184,7 +174,7 @@ def view_counts(
     return counts
 
 
-def _turn_step(spec: WorldSpec, params: CoverageParams) -> float:
+def _turn_step(spec: WorldSpec, params: Coverage) -> float:
     """The turn in place [rad] that takes as long as driving ``params.step``."""
     return spec.path.turn_rate * params.step / spec.path.speed
 
@@ -202,27 +192,24 @@ def _clear(grid: _Grid, pos: np.ndarray, obj: SimObject, spec: WorldSpec) -> np.
 def _blockers(spec: WorldSpec, objects: Sequence[SimObject]) -> list[Rect]:
     return (
         [wall_rect(w) for w in spec.walls]
-        + [
-            Rect(o.position[0], o.position[1], o.size[0] / 2, o.size[1] / 2, o.yaw)
-            for o in spec.obstacles
-        ]
+        + [obstacle_rect(o) for o in spec.obstacles]
         + [o.rect() for o in objects]
     )
 
 
 def plan_detours(
-    spec: WorldSpec, plan: PathPlan, objects: Sequence[SimObject], params: CoverageParams
+    spec: WorldSpec, plan: PathPlan, objects: Sequence[SimObject], params: Coverage
 ) -> tuple[PathPlan, list[int]]:
     """The plan with a detour towards each poorly viewed object (module docstring).
 
     Returns:
         (the new plan, the ids of the objects that got a detour).
     """
-    counts = view_counts(spec, plan, objects, params)
+    grid = _Grid(spec, objects)
+    counts = view_counts(spec, plan, objects, params, grid)
     poor = [o for o, n in zip(objects, counts, strict=True) if n < params.min_views]
     if not poor:
         return plan, []
-    grid = _Grid(spec, objects)
     blockers = _blockers(spec, objects)
     pos, _, turning, seg = _samples(plan, params.step, _turn_step(spec, params))
     drive = ~turning

@@ -65,8 +65,9 @@ def run_task(task: Task) -> TaskResult:
     cfg = config_from_dict(task.config, "<experiment config>") if task.config else None
     variants = {}
     if task.baseline is not None:
-        base = config_to_dict(config_from_dict(task.baseline, "<baseline config>"))
-        variants[BASELINE] = config_from_dict({**base, "sensors": "fusion"}, "<baseline config>")
+        variants[BASELINE] = config_from_dict(
+            {**task.baseline, "sensors": "fusion"}, "<baseline config>"
+        )
     run = simulate(
         load_world(task.world),
         load_profile(task.profile),

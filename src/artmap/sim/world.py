@@ -359,6 +359,10 @@ def wall_rect(w: Wall) -> Rect:
     return segment_rect(w.start, w.end, 0.5 * w.thickness)
 
 
+def obstacle_rect(o: Obstacle) -> Rect:
+    return Rect(o.position[0], o.position[1], o.size[0] / 2, o.size[1] / 2, o.yaw)
+
+
 def _check_geometry(spec: WorldSpec, source: str) -> None:
     """Cross-field checks: things inside the floor, path clear of walls, objects placeable."""
 
@@ -370,10 +374,7 @@ def _check_geometry(spec: WorldSpec, source: str) -> None:
         for j in range(i):
             if _walls_overlap(a, spec.walls[j]):
                 fail(f"walls[{i}]: overlaps walls[{j}] (walls may meet at corners, not cross)")
-    obstacles = [
-        Rect(o.position[0], o.position[1], o.size[0] / 2, o.size[1] / 2, o.yaw)
-        for o in spec.obstacles
-    ]
+    obstacles = [obstacle_rect(o) for o in spec.obstacles]
     for i, o in enumerate(spec.obstacles):
         if not spec.floor.contains(*o.position):
             fail(f"obstacles[{i}].position: {list(o.position)} is outside the floor")
@@ -592,10 +593,7 @@ def _place_objects(
 ) -> list[SimObject]:
     ro = spec.random_objects
     walls = [wall_rect(w) for w in spec.walls]
-    blockers = walls + [
-        Rect(o.position[0], o.position[1], o.size[0] / 2, o.size[1] / 2, o.yaw)
-        for o in spec.obstacles
-    ]
+    blockers = walls + [obstacle_rect(o) for o in spec.obstacles]
     path_rects = [
         segment_rect(plan.waypoints[i], plan.waypoints[i + 1], ro.path_clearance)
         for i in range(len(plan.waypoints) - 1)
@@ -648,8 +646,7 @@ def instantiate(spec: WorldSpec, seed: int) -> WorldInstance:
     objects = _place_objects(spec, rng, plan, spec.name)
     cov = spec.path.coverage
     if cov.enabled:
-        from artmap.sim.coverage import CoverageParams, plan_detours
+        from artmap.sim.coverage import plan_detours
 
-        params = CoverageParams(**cov.model_dump(exclude={"enabled"}))
-        plan, _ = plan_detours(spec, plan, objects, params)
+        plan, _ = plan_detours(spec, plan, objects, cov)
     return WorldInstance(spec, seed, tuple(objects), plan)
