@@ -101,12 +101,13 @@ def map_to_dict(m: ArtifactMap) -> dict[str, Any]:
         "created": m.created,
         "generator": m.generator,
         "config": m.config,
-        "artifacts": [_artifact_to_dict(a) for a in m.artifacts],
-        "tombstones": [_tombstone_to_dict(t) for t in m.tombstones],
+        "artifacts": [artifact_to_dict(a) for a in m.artifacts],
+        "tombstones": [tombstone_to_dict(t) for t in m.tombstones],
     }
 
 
-def _artifact_to_dict(a: Artifact) -> dict[str, Any]:
+def artifact_to_dict(a: Artifact) -> dict[str, Any]:
+    """An artifact as plain data with the map file's field names (docs/map_format.md)."""
     return {
         "id": int(a.id),
         "class": a.class_name,
@@ -121,7 +122,8 @@ def _artifact_to_dict(a: Artifact) -> dict[str, Any]:
     }
 
 
-def _tombstone_to_dict(t: Tombstone) -> dict[str, Any]:
+def tombstone_to_dict(t: Tombstone) -> dict[str, Any]:
+    """A tombstone as plain data with the map file's field names."""
     return {
         "id": int(t.id),
         "class": t.class_name,

@@ -51,6 +51,7 @@ from artmap.core.artifact_map import ArtifactMap, Tombstone
 from artmap.core.goal import GoalPose, goal_pose
 from artmap.core.types import Artifact
 from artmap.errors import ArtmapError, MapFormatError
+from artmap.io.map_yaml import artifact_to_dict, tombstone_to_dict
 
 log = logging.getLogger("artmap.ui")
 
@@ -244,28 +245,17 @@ def clean_text(value: Any, what: str, max_len: int = MAX_TEXT_LEN, *, empty: boo
 
 
 def artifact_to_json(a: Artifact) -> dict[str, Any]:
-    """Plain data of an artifact for the UI (the map file's field names)."""
+    """Plain data of an artifact for the UI: the map file's fields plus its class colour."""
     from artmap.io.recording.markers import class_color
 
     r, g, b = class_color(a.class_name)
     return {
-        "id": int(a.id),
-        "class": a.class_name,
+        **artifact_to_dict(a),
         "color": f"#{int(r * 255):02x}{int(g * 255):02x}{int(b * 255):02x}",
-        "position": list(_xyz(a)),
-        "radius": float(a.radius),
-        "view_angle": float(a.view_angle),
-        "variance": float(a.variance),
-        "observations": int(a.observations),
-        "first_seen": int(a.first_seen),
-        "last_seen": int(a.last_seen),
-        "sensors": dict(sorted(a.sensor_counts.items())),
     }
 
 
-def tombstone_to_json(t: Tombstone) -> dict[str, Any]:
-    return {"id": t.id, "class": t.class_name, "position": list(t.position), "radius": t.radius,
-            "deleted_at": t.deleted_at, "deleted_by": t.deleted_by, "reason": t.reason}  # fmt: skip
+tombstone_to_json = tombstone_to_dict
 
 
 # ---------------------------------------------------------------------------- editors
