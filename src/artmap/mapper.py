@@ -8,6 +8,7 @@ version, and periodic checkpoints on long runs.
 
 from __future__ import annotations
 
+import logging
 import time
 from pathlib import Path
 
@@ -15,6 +16,13 @@ from artmap.config import ArtmapConfig, config_to_dict
 from artmap.core.artifact_map import ArtifactMap
 from artmap.core.pipeline import ArtifactsMapper, MapperStats
 from artmap.core.types import Artifact
+from artmap.errors import ArtmapError
+
+log = logging.getLogger(__name__)
+
+#: a checkpoint is skipped while the time since the last one is below this many times the
+#: last save's duration, so checkpoints take at most ~1/(1 + 9) of a run even on huge maps
+CHECKPOINT_MAX_SHARE = 9.0
 
 
 class Mapper(ArtifactsMapper):
@@ -30,6 +38,14 @@ class Mapper(ArtifactsMapper):
         self.frame_id = frame_id
         super().__init__(self.config.to_params())
         self._last_checkpoint = time.monotonic()
+        self._checkpoint_frames = 0  # frames seen at the last checkpoint (or attempt)
+        self._save_s = 0.0  # how long the last checkpoint took
+        #: checkpoints that failed (logged, retried at the next interval)
+        self.checkpoint_failures = 0
+        #: where the last checkpoint that succeeded was written (None: none yet)
+        self.last_checkpoint: Path | None = None
+        #: frames seen when it was written
+        self.last_checkpoint_frames = 0
 
     def to_map(
         self,
@@ -52,14 +68,59 @@ class Mapper(ArtifactsMapper):
 
         return save_map(self.to_map(), path)
 
-    def checkpoint(self, path: str | Path, every_s: float) -> bool:
-        """Save to ``path`` if ``every_s`` seconds passed since the last checkpoint."""
+    def checkpoint(
+        self, path: str | Path, every_s: float, every_frames: int | None = None
+    ) -> bool:
+        """Save to ``path`` when ``every_s`` seconds or ``every_frames`` frames passed.
+
+        Frames count processed and skipped frames alike. A checkpoint is never
+        fatal: a failed save (``OSError``, an :class:`ArtmapError`) is logged as
+        one warning line, counted in :attr:`checkpoint_failures` and retried at
+        the next interval; the file at ``path`` keeps the previous checkpoint
+        (writes are atomic). Returns whether a checkpoint was written.
+        """
         now = time.monotonic()
-        if now - self._last_checkpoint < every_s:
+        seen = self.stats.frames + self.stats.frames_skipped
+        since = now - self._last_checkpoint
+        due = since >= every_s or (
+            every_frames is not None and seen - self._checkpoint_frames >= every_frames
+        )
+        if not due or since < CHECKPOINT_MAX_SHARE * self._save_s:
             return False
-        self.save(path)
-        self._last_checkpoint = now
+        self._last_checkpoint, self._checkpoint_frames = now, seen
+        try:
+            self.save(path)
+        except (OSError, ArtmapError) as exc:
+            self.checkpoint_failures += 1
+            log.warning(
+                "checkpoint to %s failed (%s); retrying at the next interval",
+                path, _cause(exc),
+            )  # fmt: skip
+            return False
+        finally:
+            self._save_s = time.monotonic() - now
+        self.last_checkpoint, self.last_checkpoint_frames = Path(path), seen
         return True
 
+    def save_final(self, path: str | Path, error: type[ArtmapError] = ArtmapError) -> Path:
+        """:meth:`save` whose failure is one ``error`` line saying where the last checkpoint is."""
+        try:
+            return self.save(path)
+        except (OSError, ArtmapError) as exc:
+            if self.last_checkpoint is not None:
+                kept = (
+                    f"the last good checkpoint ({self.last_checkpoint_frames} frames) is "
+                    f"{self.last_checkpoint}"
+                )
+            else:
+                kept = "no checkpoint was written"
+            raise error(f"cannot save the map to {path}: {_cause(exc)}; {kept}") from None
+
+
+def _cause(exc: BaseException) -> str:
+    """One line for an ``OSError`` (its strerror and file) or any other error."""
+    if isinstance(exc, OSError) and exc.strerror:
+        return exc.strerror + (f": {exc.filename}" if exc.filename else "")
+    return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
 
 __all__ = ["Artifact", "ArtifactMap", "Mapper", "MapperStats"]

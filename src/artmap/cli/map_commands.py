@@ -16,6 +16,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+import artmap.io.recording.instance_ids  # noqa: F401 - registers the instance-ids segmenter
 from artmap.cli.segment import (
     ClassesOpt,
     ConfOpt,
@@ -23,12 +24,13 @@ from artmap.cli.segment import (
     ModelOpt,
     NamesOpt,
     ProvidersOpt,
-    SegmenterOpt,
     make_segmenter,
     parse_classes,
+    segmenter_help,
 )
 from artmap.core.types import SensorSetup
 
+SegmenterOpt = Annotated[str, typer.Option("--segmenter", help=segmenter_help(recordings=True))]
 TopicOpt = Annotated[str | None, typer.Option(help="Topic (default: auto-detected by type).")]
 
 
@@ -58,7 +60,6 @@ def _segmenter(
     providers: str | None,
 ) -> Any:
     if segmenter.strip().lower() == "instance-ids":
-        import artmap.io.recording.instance_ids  # noqa: F401 - registers the backend
         from artmap.perception import build_segmenter
 
         return build_segmenter("instance-ids", names=names, classes=parse_classes(classes))
@@ -121,7 +122,10 @@ def register(app: typer.Typer, console: Console) -> None:
             ),
         ] = None,
         checkpoint_every: Annotated[
-            float | None, typer.Option(min=0.1, help="Checkpoint period [s, wall clock].")
+            float | None, typer.Option(min=0.1, help="Checkpoint period [s, wall clock; 10].")
+        ] = None,
+        checkpoint_frames: Annotated[
+            int | None, typer.Option(min=1, help="Also checkpoint every N frames [100].")
         ] = None,
         markers: Annotated[
             bool, typer.Option("--markers/--no-markers", help="Write markers.mcap.")
@@ -167,7 +171,8 @@ def register(app: typer.Typer, console: Console) -> None:
                 "sync": {"depth_tolerance_s": depth_tolerance,
                          "lidar_tolerance_s": lidar_tolerance,
                          "motion_compensation": motion_compensation},
-                "": {"checkpoint_every_s": checkpoint_every},
+                "": {"checkpoint_every_s": checkpoint_every,
+                     "checkpoint_every_frames": checkpoint_frames},
             },
         )  # fmt: skip
         cfg = _load(config, sensors, {"manager": {"stabilizer": "inline"}})

@@ -53,7 +53,8 @@ class NodeParams:
     config: str = ""
     sensors: str = ""
     output: str = "artifacts.yaml"
-    checkpoint_every_s: float = 30.0
+    checkpoint_every_s: float = 10.0
+    checkpoint_every_frames: int = 100
     markers_rate_hz: float = 2.0
     depth_scale: float = 0.001
     motion_compensation: bool = True
@@ -90,6 +91,7 @@ class NodeParams:
                 "sync": {"motion_compensation": self.motion_compensation},
                 "depth_scale": self.depth_scale,
                 "checkpoint_every_s": self.checkpoint_every_s,
+                "checkpoint_every_frames": self.checkpoint_every_frames or None,
             }
         )
 
@@ -216,10 +218,17 @@ class LiveMapper:
             self.mapper.process(inputs.frame, detections, on_error="skip")
             self.processed += 1
             if self._saved is None:
-                self.mapper.checkpoint(self.output, self.params.checkpoint_every_s)
+                self.mapper.checkpoint(
+                    self.output, self.recording.checkpoint_every_s,
+                    self.recording.checkpoint_every_frames,
+                )  # fmt: skip
 
     def shutdown(self) -> Path:
-        """Stop the worker (after the frame in progress), finalize and save the map."""
+        """Stop the worker (after the frame in progress), finalize and save the map.
+
+        Raises:
+            ArtmapError: the save failed (one line naming the last good checkpoint).
+        """
         with self._cond:
             self._stop = True
             self._slot = None
@@ -228,5 +237,5 @@ class LiveMapper:
         with self._lock:
             if self._saved is None:
                 self.mapper.finalize()
-                self._saved = self.mapper.save(self.output)
+                self._saved = self.mapper.save_final(self.output)
         return self._saved

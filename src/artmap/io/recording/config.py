@@ -68,7 +68,12 @@ class RecordingConfig(_Model):
     frames: FramesConfig = Field(default_factory=FramesConfig)
     sync: SyncConfig = Field(default_factory=SyncConfig)
     depth_scale: float = Field(0.001, gt=0.0, description="metres per unit of 16UC1 depth")
-    checkpoint_every_s: float = Field(30.0, gt=0.0, description="wall-clock checkpoint period")
+    checkpoint_every_s: float = Field(
+        10.0, gt=0.0, description="wall-clock checkpoint period: a kill loses at most this much"
+    )
+    checkpoint_every_frames: int | None = Field(
+        100, ge=1, description="also checkpoint after this many frames (None: by time only)"
+    )
     markers_every_s: float = Field(
         0.5, gt=0.0, description="recording-time period of the MarkerArray output"
     )

@@ -9,6 +9,7 @@ saved before the :class:`RecordingError` is raised.
 from __future__ import annotations
 
 import bisect
+import contextlib
 import logging
 import time
 from collections.abc import Callable
@@ -17,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from artmap.core.types import Artifact, CameraIntrinsics
+from artmap.errors import ArtmapError
 from artmap.io.recording.assemble import FrameBuilder, FrameParts, SkipFrame, StreamMatcher
 from artmap.io.recording.config import RecordingConfig, TopicsConfig
 from artmap.io.recording.errors import RecordingError
@@ -176,14 +178,35 @@ class _MarkerOutput:
         self.frame_id = frame_id
         self._writer: Any = None
         self._last: int | None = None
+        self.error = ""
         if path is not None:
             from artmap.io.recording.writer import RecordingWriter
 
             self._writer = RecordingWriter(path, overwrite=True).__enter__()
 
     def write(self, stamp: int, stable: list[Artifact], temporary: list[Artifact]) -> None:
+        """Write one MarkerArray; a write error stops the markers (one warning), not the run."""
         if self._writer is None:
             return
+        try:
+            self._write(stamp, stable, temporary)
+        except (OSError, RecordingError) as exc:
+            self.error = f"cannot write the markers {self.path}: {exc}"
+            log.warning("%s; mapping goes on without markers", self.error)
+            with contextlib.suppress(Exception):
+                self._writer.close()
+            self._writer = None
+
+    def finish(self, stamp: int, artifacts: list[Artifact]) -> str:
+        """The last MarkerArray, then close; returns the error that stopped the markers, or ''."""
+        self.write(stamp, artifacts, [])
+        try:
+            self.close()
+        except (OSError, RecordingError) as exc:
+            self.error = f"cannot write the markers {self.path}: {exc}"
+        return self.error
+
+    def _write(self, stamp: int, stable: list[Artifact], temporary: list[Artifact]) -> None:
         if self._last is not None and stamp < self._last:
             stamp = self._last  # keep the output's time monotonic
         self._last = stamp
@@ -196,8 +219,8 @@ class _MarkerOutput:
 
     def close(self) -> None:
         if self._writer is not None:
-            self._writer.close()
-            self._writer = None
+            writer, self._writer = self._writer, None
+            writer.close()
 
 
 def map_recording(
@@ -211,6 +234,7 @@ def map_recording(
     intrinsics: CameraIntrinsics | None = None,
     progress: Callable[[Progress], None] | None = None,
     max_frames: int | None = None,
+    open_reader: Callable[[Path], RecordingReader] | None = None,
 ) -> MapResult:
     """Map a ROS 1 / ROS 2 / MCAP recording.
 
@@ -225,6 +249,8 @@ def map_recording(
         intrinsics: used when the recording has no CameraInfo.
         progress: called after every image with the run's :class:`Progress`.
         max_frames: stop after this many images.
+        open_reader: opens the recording (default: :func:`open_recording`, by file type);
+            ``artmap doctor`` passes one that watches the messages the run reads.
 
     Raises:
         RecordingError: missing topics (listing what the recording holds), an
@@ -235,7 +261,7 @@ def map_recording(
     cfg = recording or RecordingConfig()
     out_map = Path(out_map)
     want_ids = hasattr(segmenter, "update_labels")
-    reader = open_recording(path)
+    reader = (open_reader or open_recording)(Path(path))
     try:
         topics = reader.topics()
         resolved = resolve_topics(topics, cfg.topics, want_ids=want_ids, source=f"recording {path}")
@@ -325,15 +351,16 @@ def _run(
         prog.artifacts = len(stable)
         if out.due(stamp, every_ns):
             out.write(stamp, stable, mapper.temporary_artifacts())
-        mapper.checkpoint(out_map, cfg.checkpoint_every_s)
+        mapper.checkpoint(out_map, cfg.checkpoint_every_s, cfg.checkpoint_every_frames)
         if progress_cb is not None:
             progress_cb(prog)
 
     def finish() -> list[Artifact]:
         artifacts = mapper.finalize()
-        mapper.save(out_map)
-        out.write(max(state["last_stamp"], 0), artifacts, [])
-        out.close()
+        failed = out.finish(max(state["last_stamp"], 0), artifacts)
+        mapper.save_final(out_map, RecordingError)
+        if failed:
+            raise RecordingError(f"{failed}; the map was saved to {out_map}")
         return artifacts
 
     try:
@@ -378,11 +405,12 @@ def _run(
             f"{exc}\nmapped {prog.processed} frames before that; the map "
             f"({len(artifacts)} artifacts) was saved to {out_map}"
         ) from exc
-    except BaseException:
+    except BaseException as exc:
         try:
             finish()
-        finally:
-            raise
+        except ArtmapError as final:  # the run's own error goes first, the save's is a note
+            log.error("%s", final)
+        raise exc
     artifacts = finish()
     return MapResult(
         topics=resolved,

@@ -9,8 +9,11 @@ both match) and serialized for the target (ROS 1 or CDR).
 from __future__ import annotations
 
 import contextlib
+import logging
+import os
 import shutil
 import tempfile
+import time
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +21,8 @@ import numpy as np
 
 from artmap.errors import require
 from artmap.io.recording.errors import RecordingError
+
+log = logging.getLogger(__name__)
 
 _NUMERIC = {
     "bool": np.bool_, "byte": np.uint8, "char": np.uint8, "int8": np.int8, "uint8": np.uint8,
@@ -35,6 +40,52 @@ def time_fields(stamp: int) -> dict[str, int]:
 def header(stamp: int, frame_id: str) -> dict[str, Any]:
     """A ``std_msgs/Header`` as plain values."""
     return {"stamp": time_fields(stamp), "frame_id": frame_id}
+
+
+#: hidden folder an ``.mcap`` is written in before it is moved into place: ``.artmap-PID-XXXX``
+PARTIAL_PREFIX = ".artmap-"
+
+
+def _pid_alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # e.g. another user's process: alive
+        return True
+    return True
+
+
+def remove_stale_partials(folder: str | Path) -> list[Path]:
+    """Remove the partial-write folders of writers that died (``kill -9``) in ``folder``.
+
+    A folder counts as stale when the process id in its name is not running,
+    or, for folders named before ids were added (``.artmap-XXXX``), when it
+    holds only an unfinished ``bag/`` and is over an hour old. Returns what
+    was removed (each logged as a warning).
+    """
+    removed = []
+    for d in Path(folder).glob(f"{PARTIAL_PREFIX}*"):
+        if not d.is_dir() or d.is_symlink():
+            continue
+        pid_text = d.name[len(PARTIAL_PREFIX) :].split("-", 1)[0]
+        if "-" in d.name[len(PARTIAL_PREFIX) :] and pid_text.isdigit():
+            stale = not _pid_alive(int(pid_text))
+        else:
+            try:
+                stale = {c.name for c in d.iterdir()} <= {"bag"} and (
+                    time.time() - d.stat().st_mtime > 3600
+                )
+            except OSError:
+                stale = False
+        if stale:
+            shutil.rmtree(d, ignore_errors=True)
+            if not d.exists():
+                log.warning("removed %s, left behind by an interrupted run", d)
+                removed.append(d)
+    return removed
 
 
 class MessageBuilder:
@@ -123,7 +174,10 @@ class RecordingWriter:
         else:
             self.typestore = typesys.get_typestore(typesys.Stores.ROS2_HUMBLE)
             if self.path.suffix == ".mcap":
-                self._tmp = Path(tempfile.mkdtemp(prefix=".artmap-", dir=self.path.parent))
+                remove_stale_partials(self.path.parent)
+                self._tmp = Path(
+                    tempfile.mkdtemp(prefix=f"{PARTIAL_PREFIX}{os.getpid()}-", dir=self.path.parent)
+                )
                 target, plugin = self._tmp / "bag", rosbag2.StoragePlugin.MCAP
             else:
                 target = self.path
