@@ -46,7 +46,11 @@ class DependencyError(ArtmapError, ImportError):
 
 
 def require(module: str, extra: str) -> object:
-    """Import an optional dependency lazily, with an install hint when it is missing.
+    """Import an optional dependency lazily, with an install hint that names the real cause.
+
+    A module that is not installed and a module that is installed but fails to import (a
+    wheel missing a system library, an ABI mismatch) are different problems: the second
+    keeps the import's own message, since reinstalling would not help.
 
     Args:
         module: the importable module name, e.g. ``"onnxruntime"``.
@@ -56,7 +60,13 @@ def require(module: str, extra: str) -> object:
 
     try:
         return importlib.import_module(module)
-    except ImportError as exc:  # pragma: no cover - depends on the environment
+    except ImportError as exc:
+        hint = f"pip install 'artmap[{extra}]' (from a source checkout: pip install -e '.[{extra}]')"
+        top = module.split(".")[0]
+        missing = isinstance(exc, ModuleNotFoundError) and (exc.name or "").split(".")[0] == top
+        if missing:
+            raise DependencyError(f"{module!r} is not installed; install it with: {hint}") from exc
         raise DependencyError(
-            f"{module!r} is not installed; install it with: pip install 'artmap[{extra}]'"
+            f"{module!r} is installed but cannot be imported: {exc}; "
+            f"fix that, or reinstall it with: {hint}"
         ) from exc

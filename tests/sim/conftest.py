@@ -7,7 +7,14 @@ from pathlib import Path
 import pytest
 import yaml
 
-pytest.importorskip("open3d")
+try:  # any import failure skips, with its cause (a wheel can be installed yet unloadable)
+    import embreex  # noqa: F401
+except Exception as exc:  # pragma: no cover - depends on the environment
+    pytest.skip(
+        f"the simulator's ray caster (embreex) cannot be imported: {type(exc).__name__}: {exc}; "
+        "install it with: pip install -e '.[sim]'",
+        allow_module_level=True,
+    )
 
 TINY = {
     "name": "tiny",

@@ -1,6 +1,6 @@
-"""Ray-cast sensors over triangle meshes (Open3D / Embree): RGB-D camera and lidar.
+"""Ray-cast sensors over triangle meshes (Embree): RGB-D camera and lidar.
 
-:class:`Scene` holds the world's meshes in an ``o3d.t.geometry.RaycastingScene``;
+:class:`Scene` holds the world's meshes in a ray caster (:mod:`artmap.sim.raycast`);
 one cast gives the hit distance and the geometry id of every ray, which maps
 to the instance id (0 background, >= 1 objects). :class:`Camera` renders
 depth + instance ids (+ optional flat RGB) and applies the profile's depth
@@ -18,8 +18,9 @@ import numpy.typing as npt
 from scipy import ndimage
 
 from artmap.core.types import CameraIntrinsics, FloatArray
-from artmap.errors import require
+from artmap.sim.mesh import TriMesh
 from artmap.sim.profile import CameraModel, LidarModel
+from artmap.sim.raycast import RayCaster, build_raycaster
 from artmap.sim.shapes import box_mesh, object_mesh
 from artmap.sim.world import WorldInstance, wall_rect
 
@@ -53,39 +54,15 @@ class Scene:
     Args:
         world: the instance (walls, obstacles, floor, objects).
         nthreads: ray-casting threads (0: all cores).
+        raycaster: the backend (:data:`artmap.sim.raycast.RAYCASTERS`): ``embree`` (default,
+            bundled with the ``embreex`` wheel) or ``open3d``.
     """
 
-    def __init__(self, world: WorldInstance, nthreads: int = 0) -> None:
-        o3d: Any = require("open3d", "sim")
-        self._o3d = o3d
+    def __init__(self, world: WorldInstance, nthreads: int = 0, raycaster: str = "embree") -> None:
         self.nthreads = nthreads
-        self.scene = o3d.t.geometry.RaycastingScene()
-        ids: list[int] = []
-        spec = world.spec
-        f = spec.floor
-        floor = box_mesh(
-            (0.5 * (f.min[0] + f.max[0]), 0.5 * (f.min[1] + f.max[1]), -0.05),
-            (f.max[0] - f.min[0], f.max[1] - f.min[1], 0.1),
-            0.0,
-        )
-        self._add(floor, 0, ids)
-        for w in spec.walls:
-            r = wall_rect(w)
-            self._add(
-                box_mesh((r.cx, r.cy, w.height / 2), (2 * r.hx, 2 * r.hy, w.height), r.yaw), 0, ids
-            )
-        for o in spec.obstacles:
-            self._add(
-                box_mesh((o.position[0], o.position[1], o.size[2] / 2), o.size, o.yaw), 0, ids
-            )
-        for obj in world.objects:
-            self._add(object_mesh(obj.class_name, obj.size, obj.position, obj.yaw), obj.id, ids)
+        meshes, ids = scene_meshes(world)
         self._instance_of_geometry = np.asarray(ids, dtype=np.int32)
-
-    def _add(self, mesh: Any, instance: int, ids: list[int]) -> None:
-        gid = self.scene.add_triangles(self._o3d.t.geometry.TriangleMesh.from_legacy(mesh))
-        assert gid == len(ids)
-        ids.append(instance)
+        self.caster: RayCaster = build_raycaster(raycaster, meshes, nthreads)
 
     def cast(self, origins: FloatArray, directions: FloatArray) -> tuple[FloatArray, IntArray]:
         """Cast rays (N, 3) + (N, 3) [map frame]; directions need not be unit.
@@ -101,13 +78,36 @@ class Scene:
 
     def cast_rays(self, rays: npt.NDArray[np.float32]) -> tuple[FloatArray, IntArray]:
         """Like :meth:`cast` for a prepared (N, 6) float32 array of origins and directions."""
-        ans = self.scene.cast_rays(self._o3d.core.Tensor.from_numpy(rays), nthreads=self.nthreads)
-        t = ans["t_hit"].numpy()
-        g = ans["geometry_ids"].numpy()
-        hit = np.isfinite(t)
+        t, g = self.caster.cast_rays(rays)
+        hit = g >= 0
         ids = np.full(len(t), -1, dtype=np.int32)
         ids[hit] = self._instance_of_geometry[g[hit]]
         return t, ids
+
+
+def scene_meshes(world: WorldInstance) -> tuple[list[TriMesh], list[int]]:
+    """The meshes of a world instance [map frame] and the instance id of each (0: background)."""
+    spec = world.spec
+    f = spec.floor
+    meshes = [
+        box_mesh(
+            (0.5 * (f.min[0] + f.max[0]), 0.5 * (f.min[1] + f.max[1]), -0.05),
+            (f.max[0] - f.min[0], f.max[1] - f.min[1], 0.1),
+            0.0,
+        )
+    ]
+    ids = [0]
+    for w in spec.walls:
+        r = wall_rect(w)
+        meshes.append(box_mesh((r.cx, r.cy, w.height / 2), (2 * r.hx, 2 * r.hy, w.height), r.yaw))
+        ids.append(0)
+    for o in spec.obstacles:
+        meshes.append(box_mesh((o.position[0], o.position[1], o.size[2] / 2), o.size, o.yaw))
+        ids.append(0)
+    for obj in world.objects:
+        meshes.append(object_mesh(obj.class_name, obj.size, obj.position, obj.yaw))
+        ids.append(obj.id)
+    return meshes, ids
 
 
 # ----------------------------------------------------------------------------- camera
@@ -200,8 +200,8 @@ class Camera:
             z = z + sigma * noise
         if m.holes > 0:
             p = m.hole_size_px
-            coarse = rng.random((H // p + 1, W // p + 1)) < m.holes
-            holes = np.kron(coarse, np.ones((p, p), dtype=bool))[:H, :W]
+            hole_cells = rng.random((H // p + 1, W // p + 1)) < m.holes
+            holes = np.kron(hole_cells, np.ones((p, p), dtype=bool))[:H, :W]
             z[holes] = 0.0
         z[(z < m.min_range) | (z > m.max_range) | ~valid] = 0.0
         return z.astype(np.float32)

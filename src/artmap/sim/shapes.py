@@ -2,17 +2,20 @@
 
 Every class has a template at its default size (length x width x height along
 the object's x, y, z; origin at the centre of the footprint on the floor). An
-object of another size is the template scaled per axis. The meshes are Open3D
-triangle meshes (built lazily: Open3D is an optional dependency).
+object of another size is the template scaled per axis. The meshes are plain
+triangle meshes as numpy arrays (:mod:`artmap.sim.mesh`).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
+
+from artmap.core.types import FloatArray
+from artmap.sim import mesh
+from artmap.sim.mesh import TriMesh
 
 # (kind, centre xyz, dims): box dims = (lx, ly, lz); cylinder = (radius, height);
 # ellipsoid = semi-axes (a, b, c); cone = (radius, height), base at centre z.
@@ -110,23 +113,21 @@ def footprint_radius(class_name: str, size: tuple[float, float, float]) -> float
     return 0.5 * math.hypot(size[0], size[1])
 
 
-def _primitive_mesh(o3d: Any, kind: str, centre: tuple[float, ...], dims: tuple[float, ...]) -> Any:
+def _primitive_mesh(kind: str, centre: tuple[float, ...], dims: tuple[float, ...]) -> TriMesh:
     if kind == "box":
-        m = o3d.geometry.TriangleMesh.create_box(*dims)
-        m.translate(np.asarray(centre) - 0.5 * np.asarray(dims))
-    elif kind == "cylinder":
-        m = o3d.geometry.TriangleMesh.create_cylinder(dims[0], dims[1], resolution=24, split=1)
-        m.translate(centre)
-    elif kind == "cone":
-        m = o3d.geometry.TriangleMesh.create_cone(dims[0], dims[1], resolution=24, split=1)
-        m.translate(centre)
-    elif kind == "ellipsoid":
-        m = o3d.geometry.TriangleMesh.create_sphere(1.0, resolution=12)
-        v = np.asarray(m.vertices) * np.asarray(dims) + np.asarray(centre)
-        m.vertices = o3d.utility.Vector3dVector(v)
-    else:  # pragma: no cover - templates are fixed
-        raise ValueError(f"unknown primitive {kind!r}")
-    return m
+        return mesh.box(dims).translated(np.asarray(centre) - 0.5 * np.asarray(dims))
+    if kind == "cylinder":
+        return mesh.cylinder(dims[0], dims[1], resolution=24).translated(centre)
+    if kind == "cone":
+        return mesh.cone(dims[0], dims[1], resolution=24).translated(centre)
+    if kind == "ellipsoid":
+        return mesh.sphere(resolution=12).scaled(dims).translated(centre)
+    raise ValueError(f"unknown primitive {kind!r}")  # pragma: no cover - templates are fixed
+
+
+def _yaw_matrix(yaw: float) -> FloatArray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def object_mesh(
@@ -134,34 +135,16 @@ def object_mesh(
     size: tuple[float, float, float],
     position: tuple[float, float],
     yaw: float,
-) -> Any:
-    """The Open3D legacy mesh of one object, in the map frame."""
-    from artmap.errors import require
-
-    o3d: Any = require("open3d", "sim")
+) -> TriMesh:
+    """The triangle mesh of one object, in the map frame."""
     tpl = TEMPLATES[class_name]
-    mesh = o3d.geometry.TriangleMesh()
-    for kind, centre, dims in tpl.primitives:
-        mesh += _primitive_mesh(o3d, kind, centre, dims)
+    parts = mesh.concatenate(_primitive_mesh(k, c, d) for k, c, d in tpl.primitives)
     scale = np.asarray(size) / np.asarray(tpl.size)
-    c, s = math.cos(yaw), math.sin(yaw)
-    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    v = (np.asarray(mesh.vertices) * scale) @ R.T + np.array([position[0], position[1], 0.0])
-    mesh.vertices = o3d.utility.Vector3dVector(v)
-    return mesh
+    return parts.scaled(scale).transformed(_yaw_matrix(yaw), (position[0], position[1], 0.0))
 
 
 def box_mesh(
     center: tuple[float, float, float], size: tuple[float, float, float], yaw: float
-) -> Any:
-    """An oriented box (walls, floor, obstacles) as an Open3D legacy mesh."""
-    from artmap.errors import require
-
-    o3d: Any = require("open3d", "sim")
-    m = o3d.geometry.TriangleMesh.create_box(*size)
-    m.translate(-0.5 * np.asarray(size))
-    c, s = math.cos(yaw), math.sin(yaw)
-    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    m.rotate(R, center=(0.0, 0.0, 0.0))
-    m.translate(center)
-    return m
+) -> TriMesh:
+    """An oriented box (walls, floor, obstacles) centred on ``center`` [m], rotated by yaw."""
+    return mesh.box(size).translated(-0.5 * np.asarray(size)).transformed(_yaw_matrix(yaw), center)

@@ -1,0 +1,77 @@
+"""The optional-dependency hint names the real cause and the right extra."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+from artmap.cli.main import main
+from artmap.errors import DependencyError, require
+
+
+@pytest.fixture
+def fake_modules(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """Two importable packages that fail the way broken wheels do."""
+    broken = tmp_path / "artmap_test_broken_wheel"
+    broken.mkdir()
+    (broken / "__init__.py").write_text(
+        'raise ImportError("libusb-1.0.so.0: cannot open shared object file")\n'
+    )
+    needs = tmp_path / "artmap_test_needs_dep"
+    needs.mkdir()
+    (needs / "__init__.py").write_text("import artmap_test_absent_dependency\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    yield tmp_path
+    for name in ("artmap_test_broken_wheel", "artmap_test_needs_dep"):
+        sys.modules.pop(name, None)
+
+
+def test_missing_module_says_not_installed_and_names_the_extra() -> None:
+    with pytest.raises(DependencyError) as err:
+        require("artmap_test_no_such_module", "sim")
+    msg = str(err.value)
+    assert "is not installed" in msg
+    assert "pip install 'artmap[sim]'" in msg
+    assert "pip install -e '.[sim]'" in msg
+
+
+def test_installed_but_unloadable_module_keeps_the_import_error(fake_modules: Path) -> None:
+    with pytest.raises(DependencyError) as err:
+        require("artmap_test_broken_wheel", "sim")
+    msg = str(err.value)
+    assert "is installed but cannot be imported" in msg
+    assert "libusb-1.0.so.0: cannot open shared object file" in msg
+    assert "not installed" not in msg
+
+
+def test_missing_transitive_dependency_is_not_reported_as_the_module_missing(
+    fake_modules: Path,
+) -> None:
+    with pytest.raises(DependencyError) as err:
+        require("artmap_test_needs_dep", "ui")
+    msg = str(err.value)
+    assert "cannot be imported" in msg
+    assert "artmap_test_absent_dependency" in msg
+
+
+def test_demo_reports_an_unloadable_ray_caster_in_one_line(
+    fake_modules: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """The newcomer's case: the ray caster's wheel is installed but its import fails."""
+    import artmap.sim.raycast as raycast
+
+    def broken(meshes, nthreads=0):  # type: ignore[no-untyped-def]
+        return require("artmap_test_broken_wheel", "sim")
+
+    monkeypatch.setitem(raycast.RAYCASTERS, "embree", broken)
+    code = main(["demo", "--out", str(tmp_path / "demo")])
+    err = capsys.readouterr().err
+    assert code == DependencyError.exit_code
+    assert "libusb-1.0.so.0" in err
+    assert "pip install 'artmap[sim]'" in err  # the extra survives the console markup
+    assert "Traceback" not in err
