@@ -1,6 +1,6 @@
 PY ?= python3
 
-.PHONY: install dev test lint format typecheck bench example ci clean
+.PHONY: install dev test lint format typecheck bench example ci clean models
 
 install:
 	$(PY) -m pip install -e .
@@ -10,6 +10,10 @@ dev:
 
 test:
 	$(PY) -m pytest -q
+
+# real trained networks for tests/perception/test_real_network.py (into .cache/, git-ignored)
+models:
+	PYTHON=$(PY) bash scripts/fetch_test_models.sh
 
 lint:
 	ruff check src tests benchmarks

@@ -38,6 +38,25 @@ def test_segment_lists_detections_and_writes_overlays(tmp_path: Path, capsys) ->
     assert d["box"] == pytest.approx([100.0, 200.0, 300.0, 400.0])
     assert d["mask_pixels"] == 200 * 200  # the mask is cropped to its box
     assert (out / "frame_segments.png").exists()
+    labels = np.asarray(Image.open(out / "frame_masks.png"))
+    assert labels.dtype == np.uint8 and labels.shape == (640, 640)
+    assert d["label"] == 1 and int((labels == 1).sum()) == 200 * 200
+    assert labels[200:400, 100:300].all() and int(labels.sum()) == 200 * 200
+
+
+def test_instance_labels_earlier_detection_wins() -> None:
+    from types import SimpleNamespace
+
+    from artmap.cli.segment import instance_labels
+
+    a = np.zeros((2, 3), dtype=bool)
+    a[:, :2] = True
+    b = np.zeros((2, 3), dtype=bool)
+    b[:, 1:] = True
+    labels = instance_labels((2, 3), [SimpleNamespace(mask=a), SimpleNamespace(mask=b)])
+    assert labels.tolist() == [[1, 1, 2], [1, 1, 2]]
+    many = instance_labels((2, 3), [SimpleNamespace(mask=b)] * 256)
+    assert many.dtype == np.uint16 and many.tolist() == [[0, 1, 1], [0, 1, 1]]
 
 
 def test_segment_errors_are_one_line(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]

@@ -101,6 +101,19 @@ def overlay(rgb: np.ndarray, detections: list[Any]) -> np.ndarray:
     return out.astype(np.uint8)
 
 
+def instance_labels(shape: tuple[int, int], detections: list[Any]) -> np.ndarray:
+    """An (H, W) label image: pixel value k + 1 where detection k's mask is, 0 elsewhere.
+
+    Where masks overlap, the earlier (higher-scoring) detection wins. uint8 for up to
+    255 detections, else uint16 (both save losslessly as PNG).
+    """
+    dtype = np.uint8 if len(detections) <= 255 else np.uint16
+    labels = np.zeros(shape, dtype=dtype)
+    for k in range(len(detections) - 1, -1, -1):
+        labels[detections[k].mask] = k + 1
+    return labels
+
+
 def register(app: typer.Typer, console: Console) -> None:
     """Add ``artmap segment`` to ``app``."""
 
@@ -116,7 +129,12 @@ def register(app: typer.Typer, console: Console) -> None:
         providers: ProvidersOpt = None,
         out: Annotated[
             Path | None,
-            typer.Option("--out", "-o", help="Write overlays and detections.json here."),
+            typer.Option(
+                "--out",
+                "-o",
+                help="Write overlays (NAME_segments.png), masks (NAME_masks.png: pixel = the "
+                "detection's label in detections.json, 0 = none) and detections.json here.",
+            ),
         ] = None,
     ) -> None:
         """Segment images with a real model and list the detections (class, score, box, mask size)."""
@@ -141,8 +159,9 @@ def register(app: typer.Typer, console: Console) -> None:
                             "score": float(d.score),
                             "box": None if d.box is None else [float(v) for v in d.box],
                             "mask_pixels": int(d.mask.sum()),
+                            "label": k + 1,
                         }
-                        for d in dets
+                        for k, d in enumerate(dets)
                     ],
                 }
             )
@@ -150,6 +169,8 @@ def register(app: typer.Typer, console: Console) -> None:
                 image_mod: Any = require("PIL.Image", "onnx")
                 out.mkdir(parents=True, exist_ok=True)
                 image_mod.fromarray(overlay(rgb, dets)).save(out / f"{path.stem}_segments.png")
+                labels = instance_labels(rgb.shape[:2], dets)
+                image_mod.fromarray(labels).save(out / f"{path.stem}_masks.png")
         if out is not None:
             from artmap.io.atomic import atomic_write_text
 
