@@ -235,3 +235,51 @@ def test_bad_edit_values(make_editor) -> None:
         ed.restore(1)
     with pytest.raises(UnknownArtifact, match="no deleted artifact with id 5"):
         ed.restore(5)
+
+
+def test_request_body_over_the_limit_is_413_before_it_is_read(make_editor, files) -> None:
+    c = client(make_editor(), max_body_bytes=1000)
+    rev = c.get("/api/state").json()["revision"]
+
+    def padded(n: int) -> bytes:  # valid JSON of exactly n bytes (blanks before the brace)
+        head = json.dumps({"rev": rev, "reason": "ghost"})[:-1].encode()
+        return head + b" " * (n - len(head) - 1) + b"}"
+
+    r = c.post("/api/artifacts/1/delete", content=padded(1001), headers=JSON)
+    assert r.status_code == 413 and r.json()["kind"] == "too-large"
+    r = c.post("/api/artifacts/1/delete", content=iter([padded(1001)]), headers=JSON)
+    assert r.status_code == 413  # streamed (chunked, no Content-Length): counted
+    assert files["artifacts"].read_text() == ARTIFACTS_YAML  # nothing was applied
+    assert c.post("/api/artifacts/1/delete", content=padded(1000), headers=JSON).status_code == 200
+
+
+def test_streamed_body_is_cut_off_at_the_limit_on_a_real_server(make_editor) -> None:
+    import httpx
+
+    from artmap.ui.server import ThreadedServer
+
+    server = ThreadedServer(create_app(make_editor(), max_body_bytes=4096)).start()
+    sent: list[int] = []
+
+    def chunks():  # 64 MiB if the server read it all
+        for _ in range(1024):
+            sent.append(1)
+            yield b" " * 65536
+
+    try:
+        with httpx.Client(base_url=server.url) as h:
+            try:
+                r = h.post("/api/save", content=chunks(), headers=JSON)
+                assert r.status_code == 413
+            except httpx.TransportError:  # the server closed while the client still sent
+                pass
+        assert len(sent) < 1024  # the client was stopped long before the end
+    finally:
+        server.stop()
+
+
+def test_default_body_limit_is_one_mib(make_editor) -> None:
+    c = client(make_editor())
+    body = b'{"by": "' + b"a" * (1 << 20) + b'"}'
+    assert c.post("/api/save", content=body, headers=JSON).status_code == 413
+    assert c.post("/api/save", content=b'{"by": "ann"}', headers=JSON).status_code == 200

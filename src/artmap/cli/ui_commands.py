@@ -93,6 +93,9 @@ def register(app: typer.Typer, console: Console) -> None:
         web: Annotated[
             bool, typer.Option("--web/--no-web", help="Serve the web page (--no-web: Rviz only).")
         ] = True,
+        max_body_kib: Annotated[
+            int, typer.Option(min=1, help="Refuse request bodies over this many KiB (413).")
+        ] = 1024,
     ) -> None:
         """Show the artifacts on the map; Go To, Delete, Relabel and Restore them (paper III-C).
 
@@ -101,7 +104,7 @@ def register(app: typer.Typer, console: Console) -> None:
         as ARTIFACTS~); deletions are kept as tombstones.
         """
         _run(console, artifacts, map_yaml, host, port, token, goal_sink, goals_log, standoff,
-             user, autosave, classes, rviz, rviz_ns, web)  # fmt: skip
+             user, autosave, classes, rviz, rviz_ns, web, max_body_kib * 1024)  # fmt: skip
 
     _ = ui  # registered by the decorator
 
@@ -122,6 +125,7 @@ def _run(
     rviz: bool,
     rviz_ns: str,
     web: bool,
+    max_body_bytes: int = 1 << 20,
 ) -> None:
     from artmap.errors import require
     from artmap.ui.editor import MapEditor
@@ -184,7 +188,8 @@ def _run(
             import uvicorn
 
             app = create_app(editor, occupancy=occupancy, occupancy_error=occupancy_error,
-                             token=token, loopback_only=loopback)  # fmt: skip
+                             token=token, loopback_only=loopback,
+                             max_body_bytes=max_body_bytes)  # fmt: skip
             shown = f"[{host}]" if ":" in host else host
             console.print(f"artmap ui: http://{shown}:{port}/ (Ctrl+C to stop; saves on close)")
             uvicorn.run(app, host=host, port=port, log_level="warning")

@@ -35,6 +35,8 @@ from artmap.ui.occupancy import OccupancyGrid
 log = logging.getLogger("artmap.ui")
 
 STATIC = Path(__file__).with_name("static")
+#: default request-body limit [bytes]: the largest real request (an edit) is well under 1 KiB
+MAX_BODY_BYTES = 1 << 20
 LOOPBACK_NAMES = {"localhost", "127.0.0.1", "::1", "[::1]"}
 
 
@@ -54,8 +56,13 @@ def create_app(
     occupancy_error: str = "",
     token: str | None = None,
     loopback_only: bool = True,
+    max_body_bytes: int = MAX_BODY_BYTES,
 ) -> Any:
-    """The ASGI app. ``loopback_only``: refuse requests whose Host is not a loopback name."""
+    """The ASGI app. ``loopback_only``: refuse requests whose Host is not a loopback name.
+
+    A request body over ``max_body_bytes`` gets 413 before more than that is read
+    (by its ``Content-Length``, or by counting a streamed body).
+    """
     require("fastapi", "ui")
     from fastapi import FastAPI, Request
     from fastapi.exceptions import RequestValidationError
@@ -215,7 +222,83 @@ def create_app(
             editor.reload()
         return state_response(message="reloaded from disk")
 
+    app.add_middleware(BodyLimit, limit=max_body_bytes)  # outermost: before anything reads
     return app
+
+
+class BodyLimit:
+    """ASGI middleware: a request body over ``limit`` bytes is answered 413 unread.
+
+    A declared ``Content-Length`` over the limit is refused at once; a streamed
+    body is read up to the limit (at most ``limit`` bytes are ever held) and
+    replayed to the app, or refused as soon as it passes the limit.
+    """
+
+    def __init__(self, app: Any, limit: int = MAX_BODY_BYTES) -> None:
+        if limit < 0:
+            raise ValueError(f"the request-body limit must be >= 0, got {limit}")
+        self.app = app
+        self.limit = int(limit)
+
+    async def __call__(self, scope: dict, receive: Any, send: Any) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        headers = dict(scope.get("headers") or ())
+        declared = headers.get(b"content-length")
+        if declared is not None:
+            text = declared.decode("latin-1").strip()
+            if not text.isdigit():
+                await self._refuse(send, 400, "invalid Content-Length")
+                return
+            if int(text) > self.limit:
+                await self._refuse_large(scope, send, int(text))
+                return
+        chunks, size = [], 0
+        while True:
+            message = await receive()
+            if message["type"] != "http.request":  # the client went away
+                await self.app(scope, _replay([message], receive), send)
+                return
+            body = message.get("body", b"")
+            size += len(body)
+            if size > self.limit:
+                await self._refuse_large(scope, send, size)
+                return
+            chunks.append(body)
+            if not message.get("more_body", False):
+                break
+        whole = {"type": "http.request", "body": b"".join(chunks), "more_body": False}
+        await self.app(scope, _replay([whole], receive), send)
+
+    async def _refuse_large(self, scope: dict, send: Any, size: int) -> None:
+        log.warning("refused %s %s: body of %s bytes or more is over the %d-byte limit",
+                    scope.get("method"), scope.get("path"), size, self.limit)  # fmt: skip
+        await self._refuse(send, 413, f"request body over the {self.limit}-byte limit")
+
+    @staticmethod
+    async def _refuse(send: Any, status: int, message: str) -> None:
+        import json
+
+        kind = "too-large" if status == 413 else "bad-request"
+        body = json.dumps({"error": message, "kind": kind}).encode()
+        await send({"type": "http.response.start", "status": status,
+                    "headers": [(b"content-type", b"application/json"),
+                                (b"content-length", str(len(body)).encode()),
+                                (b"connection", b"close")]})  # fmt: skip
+        await send({"type": "http.response.body", "body": body})
+
+
+def _replay(messages: list[dict], receive: Any) -> Any:
+    """A ``receive`` that hands out ``messages`` first, then defers to ``receive``."""
+    pending = list(messages)
+
+    async def replay() -> dict:
+        if pending:
+            return pending.pop(0)
+        return await receive()
+
+    return replay
 
 
 class ThreadedServer:
