@@ -1,11 +1,15 @@
 """The ``artmap`` command line: one entry point, one sub-command per job.
 
 Known errors (:class:`artmap.errors.ArtmapError`) become one clear red line
-and the error's exit code; anything else is a bug and keeps its traceback.
+and the error's exit code; usage errors (a missing argument, an unknown option
+or command, a bad value) one line and exit code 2; anything else is a bug and
+keeps its traceback. Help texts are plain text (no rich markup), so ``[m]``,
+``[s]`` and ``[map]`` read as written.
 """
 
 from __future__ import annotations
 
+import importlib
 import json
 import logging
 import math
@@ -18,6 +22,7 @@ import numpy as np
 import typer
 import yaml
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
@@ -32,8 +37,11 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # help texts hold "[m]", "[s]", "[map]": not markup
 )
-config_app = typer.Typer(help="Show and check configurations.", no_args_is_help=True)
+config_app = typer.Typer(
+    help="Show and check configurations.", no_args_is_help=True, rich_markup_mode=None
+)
 app.add_typer(config_app, name="config")
 
 console = Console()
@@ -151,7 +159,7 @@ def example(
         title=f"example ({cfg.sensors.value}): {len(artifacts)} artifacts for {len(gt)} objects"
     )
     for col in ("object", "class", "truth [m]", "artifact", "error xy [m]", "found"):
-        table.add_column(col)
+        table.add_column(escape(col))
     found = 0
     for obj in scene.objects:
         same = [a for a in artifacts if a.class_name == obj.class_name]
@@ -266,7 +274,7 @@ def config_dump(
 def config_check(path: Annotated[Path, typer.Argument(help="A YAML config file.")]) -> None:
     """Validate a config file; exit 0 when it is valid."""
     load_config(path)
-    console.print(f"[green]{path}: valid")
+    console.print(f"[green]{escape(str(path))}: valid")
 
 
 # ----------------------------------------------------------------------------- plug-ins
@@ -287,26 +295,81 @@ _register_commands()
 # ----------------------------------------------------------------------------- entry
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Console-script entry point: run the app, turning known errors into one line."""
-    try:
-        app(args=argv, standalone_mode=False)
-    except ArtmapError as exc:
-        err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
-        return exc.exit_code
-    except typer.Exit as exc:
-        return int(exc.exit_code or 0)
-    except typer.Abort:
-        err_console.print("aborted")
-        return 130
-    except Exception as exc:
-        import click
+#: exit code of a usage error (click's): missing argument, unknown option or command, bad value
+USAGE_EXIT_CODE = 2
+#: exit code of an interrupted run (Ctrl-C), as a shell reports SIGINT
+ABORT_EXIT_CODE = 130
 
-        if isinstance(exc, click.ClickException):
-            exc.show()
-            return exc.exit_code
-        raise
-    return 0
+
+def _click_classes(name: str) -> tuple[type[BaseException], ...]:
+    """``name`` (e.g. ``"ClickException"``) from typer's vendored click and from click.
+
+    typer >= 0.2x raises its own ``typer._click`` exception types, older typer
+    (and code calling click directly) click's; either may be absent.
+    """
+    found: list[type[BaseException]] = []
+    for module in ("typer._click.exceptions", "click.exceptions"):
+        try:
+            cls = getattr(importlib.import_module(module), name, None)
+        except ImportError:
+            continue
+        if isinstance(cls, type) and issubclass(cls, BaseException) and cls not in found:
+            found.append(cls)
+    return tuple(found)
+
+
+_USAGE_ERRORS = _click_classes("ClickException")  # UsageError, NoSuchOption, BadParameter, ...
+_EXITS: tuple[type[BaseException], ...] = (typer.Exit, *_click_classes("Exit"))
+_ABORTS: tuple[type[BaseException], ...] = (
+    typer.Abort,
+    *_click_classes("Abort"),
+    KeyboardInterrupt,
+)
+
+
+def _error_line(message: str) -> None:
+    """Print ``error: MESSAGE`` as one line on stderr; the message is not read as markup."""
+    one_line = " ".join(message.split())
+    err_console.print(f"[bold red]error:[/] {escape(one_line)}", highlight=False, soft_wrap=True)
+
+
+def _usage_error(exc: BaseException) -> int:
+    """One line for a click/typer usage error: the message and where to find help."""
+    ctx = getattr(exc, "ctx", None)
+    if type(exc).__name__ == "NoArgsIsHelpError":  # bare ``artmap`` / ``artmap config``
+        sys.stderr.write(exc.format_message() + "\n")  # type: ignore[attr-defined]
+        return USAGE_EXIT_CODE
+    format_message = getattr(exc, "format_message", None)
+    message = format_message() if callable(format_message) else str(exc)
+    if ctx is not None and getattr(ctx, "command_path", None):
+        message += f" (try '{ctx.command_path} --help')"
+    _error_line(message)
+    code = getattr(exc, "exit_code", USAGE_EXIT_CODE)
+    return code if isinstance(code, int) and code else USAGE_EXIT_CODE
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console-script entry point: run the app, turning known errors into one line.
+
+    Exit codes: 0 success; 2 usage error or bad input; the ``exit_code`` of the
+    :class:`~artmap.errors.ArtmapError` subclass otherwise (README, "Errors");
+    130 interrupted.
+    """
+    try:
+        rv = app(args=argv, prog_name="artmap", standalone_mode=False)
+    except ArtmapError as exc:
+        _error_line(str(exc))
+        return exc.exit_code
+    except _EXITS as exc:
+        code = getattr(exc, "exit_code", 0)
+        return code if isinstance(code, int) else 0
+    except _ABORTS:
+        err_console.print("aborted")
+        return ABORT_EXIT_CODE
+    except _USAGE_ERRORS as exc:
+        return _usage_error(exc)
+    # non-standalone click returns a ``typer.Exit``'s code instead of raising it
+    return rv if isinstance(rv, int) and not isinstance(rv, bool) else 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -17,10 +17,19 @@ from rich.console import Console
 from rich.table import Table
 
 from artmap.errors import InputError, require
+from artmap.perception import available_segmenters
 
-SegmenterOpt = Annotated[
-    str, typer.Option("--segmenter", help="Segmenter backend: onnx | ultralytics | null.")
-]
+#: registered backends that need a recording (its instance-id topic), not an image file
+RECORDING_ONLY_SEGMENTERS = frozenset({"instance-ids"})
+
+
+def segmenter_help(*, recordings: bool = False) -> str:
+    """The ``--segmenter`` help: the registered backends (``recordings``: those of recordings too)."""
+    names = [n for n in available_segmenters() if recordings or n not in RECORDING_ONLY_SEGMENTERS]
+    return "Segmenter backend: " + " | ".join(names) + "."
+
+
+SegmenterOpt = Annotated[str, typer.Option("--segmenter", help=segmenter_help())]
 ModelOpt = Annotated[
     Path | None, typer.Option("--model", help="Model file (.onnx; .pt for ultralytics).")
 ]

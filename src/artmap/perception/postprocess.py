@@ -26,7 +26,6 @@ from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
-from scipy.special import expit
 
 from artmap.perception.errors import PerceptionError
 from artmap.perception.letterbox import Letterbox, axis_taps
@@ -312,6 +311,8 @@ def decode_mask(
     y0, y1, wy = axis_taps(mh, v1 - v0, ay, v0 * ay + lb.top * mh / lb.in_h)
     xa, ya = int(x0[0]), int(y0[0])
     window = protos[:, ya : int(y1[-1]) + 1, xa : int(x1[-1]) + 1]
+    from scipy.special import expit  # lazy: scipy.special costs ~0.25 s at CLI start
+
     prob = expit(np.tensordot(coeffs.astype(np.float32), window, axes=1))
     wy_c = wy[:, None]
     rows = prob[y0 - ya] * (np.float32(1.0) - wy_c)
