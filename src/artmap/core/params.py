@@ -11,13 +11,18 @@ receives plain, checked values and never reads a config file. The YAML-facing
 configuration (``artmap.config``) wraps them in pydantic models, which gives
 typed loading, field-located error messages and dumping without restating
 any field here.
+
+Every numeric field has a documented range, :data:`LIMITS` (listed in
+``docs/reliability.md``): values beyond it are not a stricter choice but a broken
+run (a ``manager.window`` of 1e20 overflows the moving-average buffers, a voxel of
+a kilometre is one voxel), so they are refused when the config is loaded.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, NamedTuple
 
 from artmap.core.types import SensorSetup
 from artmap.errors import ConfigError
@@ -42,6 +47,89 @@ def _fraction(owner: str, **values: float) -> None:
     for name, value in values.items():
         if not (0.0 <= value <= 1.0):
             raise ConfigError(f"{owner}.{name}: must be in [0, 1], got {value}")
+
+
+class Limit(NamedTuple):
+    """The documented range of a numeric field: ``[lo, hi]``, or ``(lo, hi]`` when ``lo_open``."""
+
+    lo: float
+    hi: float
+    lo_open: bool = False
+
+    def __str__(self) -> str:
+        return f"{'(' if self.lo_open else '['}{self.lo:g}, {self.hi:g}]"
+
+    def holds(self, value: float) -> bool:
+        """``value`` is finite and in range (compared exactly: a huge int does not overflow)."""
+        if isinstance(value, float) and not math.isfinite(value):
+            return False
+        return (self.lo < value if self.lo_open else self.lo <= value) and value <= self.hi
+
+
+_POS = True  # lo_open: strictly positive
+#: the range of every numeric config field, by section [units as on the fields]; generous
+#: (10-1000x the defaults) yet small enough that no run overflows, hangs or degenerates
+LIMITS: dict[str, dict[str, Limit]] = {
+    "depth_cluster": {
+        "bin_width": Limit(0, 10, _POS),  # [m]
+        "bin_growth": Limit(0, 1),  # [m per m of depth]
+        "valley_fraction": Limit(0, 1),
+        "max_gap_bins": Limit(0, 1000),
+        "dominance": Limit(0, 1),
+    },
+    "camera": {
+        "max_range": Limit(0, 1000, _POS),  # [m]
+        "voxel_size": Limit(0, 10, _POS),  # [m]
+        "outlier_radius": Limit(0, 100, _POS),  # [m]
+        "outlier_min_neighbors": Limit(0, 10_000),
+        "min_points": Limit(1, 10_000_000),
+        "radius_scale": Limit(0, 10, _POS),
+    },
+    "lidar": {
+        "min_range": Limit(0, 10_000),  # [m]
+        "max_range": Limit(0, 10_000, _POS),  # [m]
+        "min_z": Limit(0, 100, _POS),  # [m]
+        "min_points": Limit(1, 10_000_000),
+        "outlier_min_points": Limit(0, 10_000_000),
+        "outlier_radius_scale": Limit(0, 1000, _POS),  # [m x sqrt(points)]
+        "outlier_radius_min": Limit(0, 100, _POS),  # [m]
+        "outlier_radius_max": Limit(0, 100, _POS),  # [m]
+        "outlier_radius_per_metre": Limit(0, 1),  # [m per m of range]
+        "outlier_neighbor_fraction": Limit(0, 1),
+        "outlier_neighbors_max": Limit(1, 10_000),
+        "radius_scale": Limit(0, 10, _POS),
+    },
+    "fusion": {
+        "min_c": Limit(0, 1000),  # [m]
+        "acc_c": Limit(0, 1000),  # [m]
+        "max_c": Limit(0, 1000),  # [m]
+        "surface_offset": Limit(0, 10),  # [x rho]
+        "consistency_gate": Limit(0, 1000),  # [x rho]; null: off
+    },
+    "manager": {
+        "window": Limit(2, 10_000),  # [observations]
+        "min_association_radius": Limit(0, 100, _POS),  # [m]
+        "max_association_radius": Limit(0, 100, _POS),  # [m]
+        "temporary_timeout": Limit(0, 1_000_000, _POS),  # [s, data time]
+        "stabilizer_period": Limit(0, 3600, _POS),  # [s, wall time]
+        "merge_distance_factor": Limit(0, 100, _POS),
+    },
+    "mapper": {
+        "min_score": Limit(0, 1),
+        "border_margin_px": Limit(0, 100_000),  # [px]
+    },
+}
+
+
+def _check_limits(section: str, obj: object) -> None:
+    """Raise ConfigError naming the first numeric field of ``obj`` outside :data:`LIMITS`."""
+    for name, limit in LIMITS[section].items():
+        value = getattr(obj, name)
+        if value is not None and not limit.holds(value):
+            shown = repr(value)
+            if len(shown) > 24:  # a 400-digit integer
+                shown = f"{shown[:8]}... ({len(shown)} digits)"
+            raise ConfigError(f"{section}.{name}: must be in {limit}, got {shown}")
 
 
 @dataclass(frozen=True)
@@ -69,6 +157,7 @@ class DepthClusterParams:
         _positive("depth_cluster", bin_width=self.bin_width)
         _non_negative("depth_cluster", bin_growth=self.bin_growth, max_gap_bins=self.max_gap_bins)
         _fraction("depth_cluster", valley_fraction=self.valley_fraction, dominance=self.dominance)
+        _check_limits("depth_cluster", self)
 
 
 @dataclass(frozen=True)
@@ -117,6 +206,7 @@ class CameraCentroidParams:
                 f"camera.outlier_radius ({self.outlier_radius}) must be >= camera.voxel_size "
                 f"({self.voxel_size}): with a smaller radius no voxel has a neighbour"
             )
+        _check_limits("camera", self)
 
 
 @dataclass(frozen=True)
@@ -184,6 +274,7 @@ class LidarCentroidParams:
             raise ConfigError("lidar.outlier_radius_min must be <= lidar.outlier_radius_max")
         if self.min_points < 1:
             raise ConfigError(f"lidar.min_points: must be >= 1, got {self.min_points}")
+        _check_limits("lidar", self)
 
 
 @dataclass(frozen=True)
@@ -216,6 +307,7 @@ class FusionParams:
                 f"fusion: need min_c <= acc_c < max_c, got min_c={self.min_c}, "
                 f"acc_c={self.acc_c}, max_c={self.max_c}"
             )
+        _check_limits("fusion", self)
 
 
 @dataclass(frozen=True)
@@ -299,6 +391,7 @@ class ManagerParams:
             raise ConfigError(
                 "manager.min_association_radius must be <= manager.max_association_radius"
             )
+        _check_limits("manager", self)
 
     @property
     def min_fill(self) -> int:
@@ -308,7 +401,8 @@ class ManagerParams:
 
 @dataclass(frozen=True)
 class MapperParams:
-    """Everything the :class:`artmap.core.mapper.Mapper` needs.
+    """Everything the :class:`artmap.core.pipeline.ArtifactsMapper` (and so
+    :class:`artmap.mapper.Mapper`) needs.
 
     Attributes:
         sensors: the paper's sensor configuration: camera only, lidar only, or fusion.
@@ -337,5 +431,6 @@ class MapperParams:
     def __post_init__(self) -> None:
         _fraction("mapper", min_score=self.min_score)
         _non_negative("mapper", border_margin_px=self.border_margin_px)
+        _check_limits("mapper", self)
         if self.fusion.min_c >= self.camera.max_range:
             raise ConfigError("fusion.min_c must be below camera.max_range")
