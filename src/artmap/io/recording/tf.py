@@ -142,6 +142,17 @@ class TfBuffer:
         with self._lock:
             return set(self._edges) | {e.parent for e in self._edges.values()}
 
+    def chain(self, frame: str) -> list[str]:
+        """``frame`` and its ancestors, up to the root of its tree (for diagnostics)."""
+        with self._lock:
+            return self._chain(frame)
+
+    def edge(self, child: str) -> tuple[str, bool, list[int]] | None:
+        """``(parent, static, sample stamps [int ns])`` of the transform to ``child``, or None."""
+        with self._lock:
+            e = self._edges.get(child)
+            return None if e is None else (e.parent, e.static, list(e.stamps))
+
     def _chain(self, frame: str) -> list[str]:
         chain = [frame]
         while chain[-1] in self._edges:
