@@ -281,11 +281,12 @@ def config_check(path: Annotated[Path, typer.Argument(help="A YAML config file."
 
 
 def _register_commands() -> None:
-    from artmap.cli import map_commands, segment, sim_commands, ui_commands
+    from artmap.cli import doctor_commands, map_commands, segment, sim_commands, ui_commands
 
     sim_commands.register(app)
     segment.register(app, console)
     map_commands.register(app, console)
+    doctor_commands.register(app, console)
     ui_commands.register(app, console)
 
 

@@ -1,0 +1,134 @@
+"""``artmap doctor RECORDING``: check a recording before mapping it.
+
+Prints one line per check (ok / warn / fail) and the recording's topics.
+Exit codes: 0 when no check failed (warnings allowed; with ``--strict`` they
+fail too), 1 when one failed (``artmap map`` would stop, map nothing or make a
+wrong map), and the usual error codes when the recording cannot be read at all
+(7) or a config is invalid (3).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.console import Console
+from rich.table import Table
+from rich.text import Text
+
+from artmap.cli.map_commands import TopicOpt
+from artmap.core.types import SensorSetup
+
+_STYLE = {"ok": "green", "warn": "yellow", "fail": "bold red"}
+
+
+def _jsonable(value: Any) -> Any:
+    import numpy as np
+
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    return str(value)
+
+
+def print_report(report: Any, console: Console) -> None:
+    """The checks table, the topics table and a verdict line."""
+    checks = Table(
+        title=f"artmap doctor: {report.recording} ({report.format})", title_justify="left"
+    )
+    checks.add_column("check")
+    checks.add_column("verdict")
+    checks.add_column("finding", overflow="fold")
+    for c in report.checks:
+        checks.add_row(c.name, Text(c.verdict, style=_STYLE[c.verdict]), Text(c.message))
+    console.print(checks)
+    topics = Table(title="topics", title_justify="left")
+    for col, justify in (("topic", "left"), ("type", "left"), ("msgs", "right"),
+                         ("rate [Hz]", "right"), ("artmap map uses it as", "left")):  # fmt: skip
+        topics.add_column(Text(col), justify=justify, overflow="fold")  # type: ignore[arg-type]
+    for t in report.topics:
+        rate = "-" if t.rate_hz is None else f"{t.rate_hz:.1f}"
+        topics.add_row(Text(t.name), t.msgtype, str(t.count), rate, t.role or "")
+    console.print(topics)
+    verdict = report.verdict
+    meaning = {
+        "ok": "artmap map should run cleanly",
+        "warn": "artmap map runs, see the warnings",
+        "fail": "artmap map would stop, map nothing or make a wrong map",
+    }[verdict]
+    console.print(Text(f"verdict: {verdict}: {meaning}", style=_STYLE[verdict]))
+
+
+def register(app: typer.Typer, console: Console) -> None:
+    """Add ``artmap doctor`` to ``app``."""
+
+    @app.command("doctor")
+    def doctor_command(
+        recording: Annotated[
+            Path, typer.Argument(help="A ROS 1 .bag, a ROS 2 bag folder (or .db3), or an .mcap.")
+        ],
+        config: Annotated[
+            Path | None,
+            typer.Option("--config", "-c", help="artmap config YAML (its sensors)."),
+        ] = None,
+        sensors: Annotated[
+            SensorSetup | None, typer.Option(help="camera | lidar | fusion (default: config's).")
+        ] = None,
+        topics_file: Annotated[
+            Path | None,
+            typer.Option("--topics", "-t", help="Recording config YAML (topics, frames, sync)."),
+        ] = None,
+        rgb_topic: TopicOpt = None,
+        depth_topic: TopicOpt = None,
+        camera_info_topic: TopicOpt = None,
+        lidar_topic: TopicOpt = None,
+        map_frame: Annotated[str | None, typer.Option(help="Fixed frame (default: map).")] = None,
+        segmenter: Annotated[
+            str,
+            typer.Option(help="The segmenter artmap map will use (instance-ids reads ids)."),
+        ] = "onnx",
+        max_frames: Annotated[
+            int | None, typer.Option(min=1, help="Read N images at most.")
+        ] = None,
+        json_out: Annotated[
+            Path | None, typer.Option("--json", help="Also write the report as JSON here.")
+        ] = None,
+        strict: Annotated[bool, typer.Option("--strict", help="Exit 1 on warnings too.")] = False,
+    ) -> None:
+        """Check a recording for what would make artmap map fail or be wrong.
+
+        Reads it the way artmap map does (same topic auto-detection, matching and
+        TF) and checks topics, depth units, CameraInfo, TF, time offsets, the map's
+        up axis, the lidar-camera extrinsic and the frames a run would skip.
+        Exit 0: no check failed; 1: a check failed.
+        """
+        from artmap.cli.main import _load
+        from artmap.cli.map_commands import _recording_config
+        from artmap.io.recording.doctor import diagnose_recording
+
+        rec_cfg = _recording_config(
+            topics_file,
+            {
+                "topics": {"rgb": rgb_topic, "depth": depth_topic,
+                           "camera_info": camera_info_topic, "lidar": lidar_topic},
+                "frames": {"map": map_frame},
+            },
+        )  # fmt: skip
+        report = diagnose_recording(
+            recording,
+            rec_cfg,
+            config=_load(config, sensors),
+            instance_ids=segmenter.strip().lower() == "instance-ids",
+            max_frames=max_frames,
+        )
+        print_report(report, console)
+        if json_out is not None:
+            json_out.write_text(
+                json.dumps(report.to_dict(), indent=2, default=_jsonable) + "\n", encoding="utf-8"
+            )
+        code = report.exit_code(strict)
+        if code:
+            raise typer.Exit(code)
