@@ -9,6 +9,11 @@ waypoints or a random tour over a graph of named nodes) and the sensor mounts.
 :func:`load_world` validates a file (errors name the field and the reason);
 :func:`instantiate` turns a world and a seed into a :class:`WorldInstance`:
 every box and object, each object's ground truth, and the robot trajectory.
+
+Limits (a building, not a city): coordinates within +-``MAX_COORD`` m, a floor of at
+most ``MAX_FLOOR_SIDE`` m a side, at most ``MAX_ITEMS`` walls / obstacles / fixed objects
+and ``MAX_RANDOM_OBJECTS`` random objects, every number finite. Beyond them a run
+would allocate terabytes (the 5 cm grids over the floor) or place objects for hours.
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ import importlib.resources
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 import yaml
@@ -27,12 +32,24 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from artmap.sim.errors import SimulationError, WorldError
 from artmap.sim.shapes import TEMPLATES, footprint_radius, known_classes
 
-Vec2 = tuple[float, float]
-Vec3 = tuple[float, float, float]
+#: coordinates and sizes beyond this many metres are refused
+MAX_COORD = 10_000.0
+#: the floor's longest side [m]: the 5 cm coverage grid is then <= 4000 x 4000 cells
+MAX_FLOOR_SIDE = 200.0
+#: walls, obstacles and fixed objects (each list; their overlap checks are pairwise)
+MAX_ITEMS = 1000
+#: random objects in all (each is placed by rejection against all the others)
+MAX_RANDOM_OBJECTS = 500
+
+_Coord = Annotated[float, Field(ge=-MAX_COORD, le=MAX_COORD)]
+Vec2 = tuple[_Coord, _Coord]
+Vec3 = tuple[_Coord, _Coord, _Coord]
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
+    model_config = ConfigDict(
+        extra="forbid", frozen=True, populate_by_name=True, allow_inf_nan=False
+    )
 
 
 class Bounds(_Model):
@@ -121,11 +138,11 @@ class RandomObjects(_Model):
     """
 
     counts: dict[str, int] = Field(default_factory=dict)
-    regions: list[Bounds] | None = None
-    clearance: float = Field(0.2, ge=0.0)
-    path_clearance: float = Field(0.6, ge=0.0)
+    regions: list[Bounds] | None = Field(None, max_length=MAX_ITEMS)
+    clearance: float = Field(0.2, ge=0.0, le=10.0)
+    path_clearance: float = Field(0.6, ge=0.0, le=10.0)
     size_jitter: float = Field(0.1, ge=0.0, lt=0.5)
-    max_tries: int = Field(2000, ge=1)
+    max_tries: int = Field(2000, ge=1, le=100_000)
 
     @field_validator("counts")
     @classmethod
@@ -134,6 +151,10 @@ class RandomObjects(_Model):
             _check_class(name)
             if n < 0:
                 raise ValueError(f"{name}: count must be >= 0, got {n}")
+        if sum(v.values()) > MAX_RANDOM_OBJECTS:
+            raise ValueError(
+                f"at most {MAX_RANDOM_OBJECTS} random objects in all, got {sum(v.values())}"
+            )
         return v
 
 
@@ -146,10 +167,10 @@ class Tour(_Model):
     graph paths; at nodes listed in ``scan`` it turns a full circle.
     """
 
-    nodes: dict[str, Vec2]
-    edges: list[tuple[str, str]]
+    nodes: dict[str, Vec2] = Field(max_length=MAX_ITEMS)
+    edges: list[tuple[str, str]] = Field(max_length=10 * MAX_ITEMS)
     start: str | None = None
-    visits: int | None = Field(None, ge=1)
+    visits: int | None = Field(None, ge=1, le=MAX_ITEMS)
     scan: list[str] = Field(default_factory=list)
 
     @model_validator(mode="after")
@@ -183,14 +204,14 @@ class Coverage(_Model):
     """
 
     enabled: bool = False
-    min_views: int = Field(15, ge=1)
-    view_range: float = Field(6.0, gt=0.0)
+    min_views: int = Field(15, ge=1, le=100_000)
+    view_range: float = Field(6.0, gt=0.0, le=100.0)
     fov_deg: float = Field(80.0, gt=0.0, le=360.0)
-    step: float = Field(0.15, gt=0.0)
-    stop_distance: float = Field(1.5, gt=0.0)
-    robot_radius: float = Field(0.35, ge=0.0)
-    min_approach: float = Field(2.0, ge=0.0)
-    max_detours: int = Field(30, ge=0)
+    step: float = Field(0.15, ge=0.01, le=10.0)
+    stop_distance: float = Field(1.5, gt=0.0, le=100.0)
+    robot_radius: float = Field(0.35, ge=0.0, le=5.0)
+    min_approach: float = Field(2.0, ge=0.0, le=100.0)
+    max_detours: int = Field(30, ge=0, le=MAX_ITEMS)
 
 
 class PathSpec(_Model):
@@ -202,7 +223,7 @@ class PathSpec(_Model):
         coverage: detours towards objects the route barely sees (off by default).
     """
 
-    waypoints: list[Vec2] | None = None
+    waypoints: list[Vec2] | None = Field(None, max_length=100 * MAX_ITEMS)
     tour: Tour | None = None
     speed: float = Field(0.5, gt=0.0, le=5.0)
     turn_rate: float = Field(0.8, gt=0.0, le=10.0)
@@ -239,12 +260,22 @@ class WorldSpec(_Model):
 
     name: str = Field(min_length=1)
     floor: Bounds
-    walls: list[Wall] = Field(default_factory=list)
-    obstacles: list[Obstacle] = Field(default_factory=list)
-    objects: list[FixedObject] = Field(default_factory=list)
+    walls: list[Wall] = Field(default_factory=list, max_length=MAX_ITEMS)
+    obstacles: list[Obstacle] = Field(default_factory=list, max_length=MAX_ITEMS)
+    objects: list[FixedObject] = Field(default_factory=list, max_length=MAX_ITEMS)
     random_objects: RandomObjects = Field(default_factory=RandomObjects)
     path: PathSpec
     rig: RigSpec = Field(default_factory=RigSpec)
+
+    @field_validator("floor")
+    @classmethod
+    def _floor_size(cls, v: Bounds) -> Bounds:
+        sides = (v.max[0] - v.min[0], v.max[1] - v.min[1])
+        if max(sides) > MAX_FLOOR_SIDE:
+            raise ValueError(
+                f"at most {MAX_FLOOR_SIDE:g} m a side, got {sides[0]:g} x {sides[1]:g} m"
+            )
+        return v
 
 
 # ----------------------------------------------------------------------------- loading
