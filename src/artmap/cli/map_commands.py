@@ -131,6 +131,12 @@ def register(app: typer.Typer, console: Console) -> None:
             bool, typer.Option("--markers/--no-markers", help="Write markers.mcap.")
         ] = True,
         max_frames: Annotated[int | None, typer.Option(min=1, help="Stop after N images.")] = None,
+        strict: Annotated[
+            bool,
+            typer.Option(
+                "--strict", help="Exit non-zero (7) when the recording has corrupt chunks."
+            ),
+        ] = False,
         list_topics: Annotated[
             bool, typer.Option("--list-topics", help="List the recording's topics and exit.")
         ] = False,
@@ -228,6 +234,8 @@ def register(app: typer.Typer, console: Console) -> None:
                 "skipped": p.skipped,
                 "notes": p.notes,
                 "stats": result.stats,
+                "corrupt_chunks": dict(vars(result.chunk_report)) if result.chunk_report else None,
+                "checkpoint_failures": result.checkpoint_failures,
                 "wall_s": time.perf_counter() - t0,
             },
         )
@@ -252,3 +260,15 @@ def register(app: typer.Typer, console: Console) -> None:
             f"{len(result.artifacts)} artifacts written to {map_path}"
             + (f"; markers in {markers_path}" if markers_path else "")
         )
+        if result.checkpoint_failures:
+            console.print(f"[yellow]warning:[/] {result.checkpoint_failures} checkpoints failed "
+                          "(see the log); the final map was saved")  # fmt: skip
+        chunks = result.chunk_report
+        if chunks is not None and chunks.corrupt:
+            if strict:
+                from artmap.io.recording import RecordingError
+
+                raise RecordingError(f"{chunks.summary(recording)} (--strict); the map of the "
+                                     f"rest was saved to {map_path}")  # fmt: skip
+            console.print(f"[yellow]warning:[/] {chunks.summary(recording)}", soft_wrap=True,
+                          highlight=False)  # fmt: skip

@@ -117,7 +117,9 @@ def test_truncated_recording_is_a_clear_error(ros1_bag: Path, tmp_path: Path) ->
         _map(bad, tmp_path / "a.yaml")
 
 
-def test_corruption_midway_saves_the_map_so_far(ros1_bag: Path, tmp_path: Path) -> None:
+def test_corruption_midway_skips_the_chunk_and_maps_the_rest(
+    ros1_bag: Path, tmp_path: Path
+) -> None:
     data = bytearray(ros1_bag.read_bytes())
     records = [m.start() for m in re.finditer(b"op=\x02", data)]  # message records
     p = records[len(records) * 2 // 3]
@@ -125,12 +127,16 @@ def test_corruption_midway_saves_the_map_so_far(ros1_bag: Path, tmp_path: Path) 
     struct.pack_into("<I", data, p - 4 + header_len, 0x7FFFFFFF)  # an impossible data length
     bad = tmp_path / "broken.bag"
     bad.write_bytes(bytes(data))
-    with pytest.raises(RecordingError, match=r"(?s)corrupt.*mapped (\d+) frames") as err:
-        _map(bad, tmp_path / "a.yaml")
-    n = int(re.search(r"mapped (\d+) frames", str(err.value)).group(1))
-    assert n > 0
-    assert (tmp_path / "a.yaml").exists()
-    load_map(tmp_path / "a.yaml")
+    r = open_recording(ros1_bag)
+    starts = [i.pos for i in r._reader.readers[0].chunk_infos] + [len(data)]  # type: ignore[attr-defined]
+    r.close()
+    k = max(i for i, s in enumerate(starts) if s <= p)
+    in_chunk = sum(1 for q in records if starts[k] <= q < starts[k + 1])
+    res = _map(bad, tmp_path / "a.yaml")
+    assert res.chunk_report is not None
+    assert (res.chunk_report.corrupt, res.chunk_report.messages_lost) == (1, in_chunk)
+    assert res.progress.images == 13  # of 14: the damaged chunk held one instance-id image
+    assert len(load_map(tmp_path / "a.yaml").artifacts) == len(res.artifacts) > 0
 
 
 def test_max_frames(ros1_bag: Path, tmp_path: Path) -> None:

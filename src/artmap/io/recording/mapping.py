@@ -22,6 +22,7 @@ from artmap.errors import ArtmapError
 from artmap.io.recording.assemble import FrameBuilder, FrameParts, SkipFrame, StreamMatcher
 from artmap.io.recording.config import RecordingConfig, TopicsConfig
 from artmap.io.recording.errors import RecordingError
+from artmap.io.recording.integrity import ChunkReport
 from artmap.io.recording.markers import artifact_markers, marker_values
 from artmap.io.recording.messages import header_stamp
 from artmap.io.recording.readers import (
@@ -170,6 +171,10 @@ class MapResult:
     markers_path: Path | None
     stats: dict[str, Any]
     wall_s: float
+    #: corrupt chunks found (and skipped) in the recording; None: the reader does not check
+    chunk_report: ChunkReport | None = None
+    #: checkpoints that failed during the run (each was logged and retried)
+    checkpoint_failures: int = 0
 
 
 class _MarkerOutput:
@@ -420,4 +425,6 @@ def _run(
         markers_path=markers_path,
         stats=dict(mapper.stats.__dict__),
         wall_s=time.perf_counter() - t0,
+        chunk_report=getattr(reader, "chunk_report", None),
+        checkpoint_failures=getattr(mapper, "checkpoint_failures", 0),
     )

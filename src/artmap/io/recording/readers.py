@@ -9,6 +9,7 @@ ROS 1 ``.bag`` files, ROS 2 bag folders (sqlite3 or MCAP storage, or a single
 from __future__ import annotations
 
 import contextlib
+import logging
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,6 +17,14 @@ from typing import Any, Protocol, runtime_checkable
 
 from artmap.errors import require
 from artmap.io.recording.errors import RecordingError
+from artmap.io.recording.integrity import (
+    ChunkReport,
+    tolerate_damaged_ros1_index,
+    verify_mcap_storage,
+    verify_ros1,
+)
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True, slots=True)
@@ -125,9 +134,14 @@ class RosbagsReader:
         self.path = Path(path)
         self.format = format
         store = typesys.Stores.ROS1_NOETIC if format == "ros1" else typesys.Stores.ROS2_HUMBLE
+        #: what the chunk checks found (see :mod:`artmap.io.recording.integrity`)
+        self.chunk_report = ChunkReport()
         try:
             self._reader = highlevel.AnyReader(
                 [self.path], default_typestore=typesys.get_typestore(store)
+            )
+            damaged = (
+                tolerate_damaged_ros1_index(self._reader.readers[0]) if format == "ros1" else None
             )
             self._reader.open()
         except Exception as exc:  # rosbags raises many kinds for a damaged file
@@ -135,8 +149,27 @@ class RosbagsReader:
                 f"cannot open recording {self.path} ({format}): {_why(exc)}; "
                 "it may be truncated, unindexed or not a recording"
             ) from exc
+        self._verify(damaged)
         self.messages_read = 0
         self.last_time: int | None = None
+
+    def _verify(self, damaged: set[int] | None) -> None:
+        """Check every chunk once; corrupt ones are dropped (counted in :attr:`chunk_report`)."""
+        from rosbags.rosbag2.storage_mcap import McapReader
+
+        try:
+            for r in self._reader.readers:
+                if damaged is not None:
+                    verify_ros1(r, damaged, self.chunk_report)
+                inner = getattr(r, "storage", None)  # a file reader, or a folder's
+                storages = [inner, *getattr(inner, "storages", ()), *getattr(r, "storages", ())]
+                for storage in storages:
+                    if isinstance(storage, McapReader):
+                        verify_mcap_storage(storage, self.chunk_report)
+        except AttributeError as exc:  # pragma: no cover - another rosbags layout
+            log.debug("chunk checks skipped: %s", exc)
+        if self.chunk_report.corrupt:
+            log.warning("%s", self.chunk_report.summary(self.path))
 
     def topics(self) -> dict[str, TopicInfo]:
         return {

@@ -229,6 +229,9 @@ class RecordingWriter:
             files = sorted((self._tmp / "bag").glob("*.mcap"))
             if len(files) != 1:  # pragma: no cover - rosbags writes exactly one
                 raise RecordingError(f"expected one MCAP file in {self._tmp}, got {files}")
+            from artmap.io.recording.integrity import add_mcap_crcs
+
+            add_mcap_crcs(files[0])  # rosbags stores none: readers can then verify each chunk
             files[0].replace(self.path)
             with contextlib.suppress(OSError):
                 shutil.rmtree(self._tmp)
