@@ -66,6 +66,25 @@ def _segmenter(
     return make_segmenter(segmenter, model, names, classes, conf, iou, providers)
 
 
+def _write_occupancy(recording: Path, out: Path, map_frame: str) -> tuple[str, Path] | None:
+    """The recording's latest /map grid as ``out/occupancy.yaml`` + ``.pgm``; (topic, yaml)."""
+    import logging
+
+    from artmap.io.occupancy_map import save_occupancy
+    from artmap.io.recording.occupancy import occupancy_from_recording
+
+    found = occupancy_from_recording(recording)
+    if found is None:
+        return None
+    topic, grid = found
+    if grid.frame_id != map_frame:
+        logging.getLogger("artmap.map").warning(
+            "%s is in frame %r, the artifacts in %r: the UI draws them over each other as if "
+            "the frames were the same", topic, grid.frame_id, map_frame,
+        )  # fmt: skip
+    return topic, save_occupancy(grid, out / "occupancy.yaml")
+
+
 def register(app: typer.Typer, console: Console) -> None:
     """Add ``artmap map`` to ``app``."""
     err_console = Console(stderr=True)
@@ -221,6 +240,7 @@ def register(app: typer.Typer, console: Console) -> None:
                 max_frames=max_frames,
             )
         p = result.progress
+        occupancy = _write_occupancy(recording, out, rec_cfg.frames.map)
         write_run_files(
             out,
             cfg,
@@ -234,6 +254,7 @@ def register(app: typer.Typer, console: Console) -> None:
                 "skipped": p.skipped,
                 "notes": p.notes,
                 "stats": result.stats,
+                "occupancy_map": None if occupancy is None else str(occupancy[1]),
                 "corrupt_chunks": dict(vars(result.chunk_report)) if result.chunk_report else None,
                 "checkpoint_failures": result.checkpoint_failures,
                 "wall_s": time.perf_counter() - t0,
@@ -260,6 +281,15 @@ def register(app: typer.Typer, console: Console) -> None:
             f"{len(result.artifacts)} artifacts written to {map_path}"
             + (f"; markers in {markers_path}" if markers_path else "")
         )
+        from artmap.cli.ui_commands import ui_command
+
+        if occupancy is not None:
+            console.print(f"occupancy map (latest {occupancy[0]}) written to {occupancy[1]}")
+        console.print("look at and edit the map:")
+        console.print(
+            ui_command(map_path, None if occupancy is None else occupancy[1]),
+            markup=False, highlight=False, soft_wrap=True,
+        )  # fmt: skip
         if result.checkpoint_failures:
             console.print(f"[yellow]warning:[/] {result.checkpoint_failures} checkpoints failed "
                           "(see the log); the final map was saved")  # fmt: skip

@@ -97,7 +97,7 @@ def _simulate_and_write(
     single = len(sensors) == 1
     for s in sensors:
         folder = out if single else out / s
-        evs[s] = write_setup(folder, run, s)
+        evs[s] = write_setup(folder, run, s, occupancy=True)
         import json
 
         info = json.loads((folder / "run.json").read_text())
@@ -110,6 +110,16 @@ def _simulate_and_write(
         f"{run.frames} frames, {run.path_length_m:.0f} m path, {time.perf_counter() - t0:.1f} s; "
         f"outputs in {out}"
     )
+    from artmap.cli.ui_commands import ui_command
+    from artmap.sim.output import OCCUPANCY_YAML
+
+    folders = [out] if single else [out / s for s in sensors]
+    console.print("look at and edit the map (walls from the world's occupancy map):")
+    for folder in folders:
+        console.print(
+            ui_command(folder / "artifacts.yaml", folder / OCCUPANCY_YAML),
+            markup=False, highlight=False, soft_wrap=True,
+        )  # fmt: skip
     return evs
 
 
@@ -124,8 +134,9 @@ def register(app: typer.Typer) -> None:
         threads: Annotated[int, typer.Option(help="Ray-casting threads (0: all cores).")] = 0,
     ) -> None:
         """The main job: map the office world (seed 0) with camera-lidar fusion and the
-        realistic sensor profile; writes artifacts.yaml, ground_truth.yaml, report.md and
-        map.png into OUT and prints the evaluation."""
+        realistic sensor profile; writes artifacts.yaml, ground_truth.yaml, report.md,
+        map.png and the world's occupancy map (occupancy.yaml + .pgm) into OUT, prints the
+        evaluation and the `artmap ui` command that opens the map over the walls."""
         _simulate_and_write("office", 0, ["fusion"], "realistic", out, None, threads, "artmap demo")
 
     @app.command()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import getpass
 import logging
 import secrets
+import shlex
 from pathlib import Path
 from typing import Annotated
 
@@ -12,6 +13,14 @@ import typer
 from rich.console import Console
 
 from artmap.errors import ArtmapError, ConfigError
+
+
+def ui_command(artifacts: Path, occupancy: Path | None = None) -> str:
+    """The ``artmap ui`` command line that opens ``artifacts`` (over ``occupancy``), shell-quoted."""
+    words = ["artmap", "ui", str(artifacts)]
+    if occupancy is not None:
+        words += ["--map", str(occupancy)]
+    return shlex.join(words)
 
 
 def _default_user() -> str:

@@ -18,12 +18,17 @@ def atomic_write_text(path: str | Path, text: str, *, backup: bool = False) -> P
     Returns:
         The path written.
     """
+    return atomic_write_bytes(path, text.encode("utf-8"), backup=backup)
+
+
+def atomic_write_bytes(path: str | Path, data: bytes, *, backup: bool = False) -> Path:
+    """Write ``data`` to ``path`` atomically, like :func:`atomic_write_text`."""
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
         if backup and target.exists():

@@ -45,10 +45,31 @@ def run_info(run: RunResult, setup: str) -> dict[str, Any]:
     }
 
 
+#: the world's floor plan beside the artifacts (map_server YAML + PGM; map.png is the evaluation)
+OCCUPANCY_YAML = "occupancy.yaml"
+
+
+def write_occupancy(out: Path, run: RunResult) -> Path:
+    """Write the world's walls and obstacles as ``out/occupancy.yaml`` + ``occupancy.pgm``."""
+    from artmap.io.occupancy_map import save_occupancy
+    from artmap.sim.floorplan import world_occupancy
+
+    return save_occupancy(world_occupancy(run.world.spec), out / OCCUPANCY_YAML)
+
+
 def write_setup(
-    out: Path, run: RunResult, setup: str, *, picture: bool = True, metric: str = "xy"
+    out: Path,
+    run: RunResult,
+    setup: str,
+    *,
+    picture: bool = True,
+    metric: str = "xy",
+    occupancy: bool = False,
 ) -> RunEvaluation:
-    """Write one sensor configuration's outputs into ``out``; returns its evaluation."""
+    """Write one sensor configuration's outputs into ``out``; returns its evaluation.
+
+    With ``occupancy``, also the world's floor plan (:func:`write_occupancy`).
+    """
     out.mkdir(parents=True, exist_ok=True)
     s = run.setups[setup]
     save_map(s.map_data, out / "artifacts.yaml")
@@ -61,5 +82,7 @@ def write_setup(
         from artmap.eval.plots import map_png
 
         map_png(out / "map.png", run.ground_truth, ev, title=name)
+    if occupancy:
+        write_occupancy(out, run)
     write_run_files(out, s.config, run_info(run, setup))
     return ev

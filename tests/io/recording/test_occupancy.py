@@ -1,0 +1,156 @@
+"""The OccupancyGrid on /map of a recording: converted, and written by ``artmap map``."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from artmap.cli import main as cli
+from artmap.io.recording.occupancy import (
+    OCCUPANCY_GRID,
+    find_map_topic,
+    grid_from_message,
+    occupancy_from_recording,
+)
+from artmap.io.recording.readers import TopicInfo
+from artmap.io.recording.writer import MessageBuilder, RecordingWriter, header
+
+Image = pytest.importorskip("PIL.Image")
+
+
+def ros1_types():  # type: ignore[no-untyped-def]
+    from rosbags.typesys import Stores, get_typestore
+
+    return get_typestore(Stores.ROS1_NOETIC)
+
+
+def grid_values(data: list[int], width: int, height: int, *, yaw: float = 0.0,
+                origin: tuple[float, float] = (1.0, 2.0), stamp: int = 0) -> dict:  # fmt: skip
+    """A nav_msgs/OccupancyGrid as plain values (0.05 m cells)."""
+    return {
+        "header": header(stamp, "map"),
+        "info": {
+            "resolution": 0.05,
+            "width": width,
+            "height": height,
+            "origin": {
+                "position": {"x": origin[0], "y": origin[1], "z": 0.0},
+                "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(yaw / 2), "w": math.cos(yaw / 2)},
+            },
+        },
+        "data": np.array(data, dtype=np.int8),
+    }
+
+
+def test_message_becomes_a_grid_row_0_lowest_y() -> None:
+    values = grid_values([0, 100, -1, 50, 0, -7], 3, 2, yaw=math.pi / 2)
+    msg = MessageBuilder(ros1_types()).build(OCCUPANCY_GRID, values)
+    grid = grid_from_message(msg)
+    assert grid.cells.tolist() == [[0, 100, -1], [50, 0, -1]]  # -7: unknown too
+    assert grid.resolution == 0.05  # the float32 0.0500000007 read back as written
+    assert grid.origin[:2] == (1.0, 2.0) and grid.origin[2] == pytest.approx(math.pi / 2)
+    assert grid.frame_id == "map"
+    assert grid.image().tolist() == [[205, 254, 205], [254, 0, 205]]
+
+
+def test_short_data_is_an_error() -> None:
+    from artmap.io.recording import RecordingError
+
+    msg = MessageBuilder(ros1_types()).build(OCCUPANCY_GRID, grid_values([0, 0, 0], 2, 2))
+    with pytest.raises(RecordingError, match="3 cells for a 2 x 2 grid"):
+        grid_from_message(msg)
+
+
+def test_map_topic_is_slash_map_never_a_costmap() -> None:
+    def topics(*names: str) -> dict[str, TopicInfo]:
+        return {n: TopicInfo(n, OCCUPANCY_GRID, 1) for n in names}
+
+    assert find_map_topic(topics("/move_base/global_costmap/costmap", "/map")) == "/map"
+    assert find_map_topic(topics("/robot1/map", "/robot1/costmap")) == "/robot1/map"
+    assert find_map_topic(topics("/robot1/map", "/robot2/map")) is None  # ambiguous
+    assert find_map_topic(topics("/move_base/global_costmap/costmap")) is None
+    assert find_map_topic({"/map": TopicInfo("/map", "std_msgs/msg/String", 3)}) is None
+
+
+def test_latest_map_of_a_ros2_bag(tmp_path: Path) -> None:
+    bag = tmp_path / "bag"
+    with RecordingWriter(bag) as w:
+        w.write("/map", OCCUPANCY_GRID, 1, grid_values([0] * 4, 2, 2, stamp=1))
+        w.write("/costmap", OCCUPANCY_GRID, 2, grid_values([100] * 9, 3, 3, stamp=2))
+        w.write("/map", OCCUPANCY_GRID, 3, grid_values([100, 0, 0, 0, 0, 0], 3, 2, stamp=3))
+    found = occupancy_from_recording(bag)
+    assert found is not None
+    topic, grid = found
+    assert topic == "/map" and grid.cells.tolist() == [[100, 0, 0], [0, 0, 0]]
+
+
+@pytest.fixture
+def map_command() -> None:
+    """``artmap map`` registered (as tests/io/recording/test_cli_map.py does)."""
+    if not any(c.name == "map" for c in cli.app.registered_commands):
+        from artmap.cli import map_commands
+
+        map_commands.register(cli.app, cli.console)
+
+
+def with_map(src: Path, dst: Path, grid: dict) -> Path:
+    """A copy of the ROS 1 bag ``src`` with ``grid`` on /map (rosbags cannot append)."""
+    from rosbags.rosbag1 import Reader, Writer
+
+    ts = ros1_types()
+    data = ts.serialize_ros1(MessageBuilder(ts).build(OCCUPANCY_GRID, grid), OCCUPANCY_GRID)
+    with Reader(src) as r, Writer(dst) as w:
+        conns = {
+            c.id: w.add_connection(
+                c.topic,
+                c.msgtype,
+                msgdef=c.msgdef.data,
+                md5sum=c.digest,
+                latching=getattr(c.ext, "latching", None),
+            )
+            for c in r.connections
+        }
+        first = None
+        for c, t, raw in r.messages():
+            first = t if first is None else first
+            w.write(conns[c.id], t, raw)
+        w.write(w.add_connection("/map", OCCUPANCY_GRID, typestore=ts, latching=1), first, data)
+    return dst
+
+
+def test_map_command_writes_the_occupancy_map_and_prints_the_ui_command(
+    ros1_bag: Path, tmp_path: Path, capsys: pytest.CaptureFixture, map_command: None
+) -> None:
+    from artmap.ui.occupancy import load_occupancy
+
+    # 4 x 3 cells: a wall along the top row, the rest free
+    data = [0] * 8 + [100] * 4
+    bag = with_map(ros1_bag, tmp_path / "with_map.bag", grid_values(data, 4, 3, origin=(-1, -2)))
+    out = tmp_path / "out"
+    rc = cli.main(["map", str(bag), "-o", str(out), "--segmenter", "instance-ids",
+                   "--max-frames", "3", "--no-markers"])  # fmt: skip
+    assert rc == 0
+    printed = capsys.readouterr().out
+    assert f"artmap ui {out}/artifacts.yaml --map {out}/occupancy.yaml" in printed
+    meta = yaml.safe_load((out / "occupancy.yaml").read_text())
+    assert meta["origin"] == [-1.0, -2.0, 0.0] and meta["resolution"] == 0.05
+    loaded = load_occupancy(out / "occupancy.yaml")
+    assert (loaded.width, loaded.height) == (4, 3)
+    with Image.open(out / "occupancy.pgm") as im:
+        assert np.asarray(im).tolist() == [[0] * 4, [254] * 4, [254] * 4]
+
+
+def test_map_command_without_a_map_prints_the_plain_ui_command(
+    ros1_bag: Path, tmp_path: Path, capsys: pytest.CaptureFixture, map_command: None
+) -> None:
+    out = tmp_path / "out"
+    rc = cli.main(["map", str(ros1_bag), "-o", str(out), "--segmenter", "instance-ids",
+                   "--max-frames", "2", "--no-markers"])  # fmt: skip
+    assert rc == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert f"artmap ui {out}/artifacts.yaml" in lines
+    assert not (out / "occupancy.yaml").exists()
