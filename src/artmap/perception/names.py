@@ -128,10 +128,9 @@ def load_names_file(path: str | Path) -> tuple[str, ...]:
     path = Path(path)
     if not path.is_file():
         raise PerceptionError(f"{path}: names file not found")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise PerceptionError(f"{path}: cannot read names file: {exc}") from exc
+    from artmap.io.yamlfile import read_text_file
+
+    text = read_text_file(path, PerceptionError, "names file")
     suffix = path.suffix.lower()
     if suffix in (".yaml", ".yml", ".json"):
         value = _load_structured(text, path)
@@ -149,12 +148,9 @@ def _load_structured(text: str, path: Path) -> Any:
             return json.loads(text)
         except ValueError as exc:
             raise PerceptionError(f"{path}: invalid JSON: {exc}") from exc
-    import yaml
+    from artmap.io.yamlfile import parse_yaml_text
 
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise PerceptionError(f"{path}: invalid YAML: {exc}") from exc
+    return parse_yaml_text(text, PerceptionError, f"names file {path}")
 
 
 def resolve_names(spec: NamesSpec | None) -> tuple[str, ...] | None:
@@ -186,7 +182,9 @@ def resolve_aliases(spec: AliasSpec | None) -> dict[str, str]:
         path = Path(spec)
         if not path.is_file():
             raise PerceptionError(f"{path}: alias file not found")
-        spec = _load_structured(path.read_text(encoding="utf-8"), path)
+        from artmap.io.yamlfile import read_text_file
+
+        spec = _load_structured(read_text_file(path, PerceptionError, "alias file"), path)
         if not isinstance(spec, Mapping):
             raise PerceptionError(f"{path}: expected a mapping of model label -> class name")
     if not isinstance(spec, Mapping):

@@ -13,14 +13,14 @@ import math
 from pathlib import Path
 from typing import Any
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from artmap.io.yamlfile import parse_yaml_text, read_text_file
 from artmap.sim.errors import WorldError
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class CameraModel(_Model):
@@ -233,10 +233,7 @@ def load_profile(name_or_path: str | Path) -> SensorProfile:
     """Load a profile by built-in name (``ideal``, ``realistic``) or from a YAML path."""
     p = Path(name_or_path)
     if p.suffix in (".yaml", ".yml") or p.exists():
-        try:
-            text, source = p.read_text(encoding="utf-8"), str(p)
-        except OSError as exc:
-            raise WorldError(f"cannot read sensor profile {p}: {exc.strerror or exc}") from None
+        text, source = read_text_file(p, WorldError, "sensor profile"), str(p)
     else:
         res = importlib.resources.files("artmap.sim").joinpath("profiles", f"{name_or_path}.yaml")
         if not res.is_file():
@@ -245,8 +242,5 @@ def load_profile(name_or_path: str | Path) -> SensorProfile:
                 f"{', '.join(builtin_profiles())} (or give a path to a YAML file)"
             )
         text, source = res.read_text(encoding="utf-8"), f"{name_or_path} (built-in)"
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise WorldError(f"sensor profile {source} is not valid YAML: {exc}") from None
+    data = parse_yaml_text(text, WorldError, f"sensor profile {source}")
     return profile_from_dict(data, source)

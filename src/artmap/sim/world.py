@@ -26,9 +26,9 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from artmap.io.yamlfile import parse_yaml_text, read_text_file
 from artmap.sim.errors import SimulationError, WorldError
 from artmap.sim.shapes import TEMPLATES, footprint_radius, known_classes
 
@@ -314,10 +314,7 @@ def load_world(name_or_path: str | Path) -> WorldSpec:
     """Load a world by built-in name (``office``, ``maze``) or from a YAML file path."""
     p = Path(name_or_path)
     if p.suffix in (".yaml", ".yml") or p.exists():
-        try:
-            text = p.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise WorldError(f"cannot read world {p}: {exc.strerror or exc}") from None
+        text = read_text_file(p, WorldError, "world")
         source = str(p)
     else:
         res = importlib.resources.files("artmap.sim").joinpath("worlds", f"{name_or_path}.yaml")
@@ -328,11 +325,7 @@ def load_world(name_or_path: str | Path) -> WorldSpec:
             )
         text = res.read_text(encoding="utf-8")
         source = f"{name_or_path} (built-in)"
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise WorldError(f"world {source} is not valid YAML: {exc}") from None
-    return world_from_dict(data, source)
+    return world_from_dict(parse_yaml_text(text, WorldError, f"world {source}"), source)
 
 
 # ----------------------------------------------------------------------------- 2-D geometry

@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from artmap.io.recording.errors import RecordingError
@@ -94,13 +93,10 @@ def recording_config_from_dict(
 
 def load_recording_config(path: str | Path) -> RecordingConfig:
     """Load a recording config YAML (a ``recording:`` key at the top is accepted too)."""
+    from artmap.io.yamlfile import read_yaml_file
+
     p = Path(path)
-    try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise RecordingError(f"cannot read recording config {p}: {exc.strerror or exc}") from None
-    except yaml.YAMLError as exc:
-        raise RecordingError(f"recording config {p} is not valid YAML: {exc}") from None
+    data = read_yaml_file(p, RecordingError, "recording config")
     if isinstance(data, dict) and set(data) == {"recording"}:
         data = data["recording"]
     if data is not None and not isinstance(data, dict):

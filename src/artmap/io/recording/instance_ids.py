@@ -52,15 +52,11 @@ def parse_labels(value: Any, source: str) -> dict[int, str]:
 
 def load_labels_file(path: str | Path) -> dict[int, str]:
     """Labels from a YAML or JSON file: ``{id: class}``, a list, or ``{classes: ...}``."""
-    import yaml
+
+    from artmap.io.yamlfile import read_yaml_file
 
     p = Path(path)
-    try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))  # YAML reads JSON too
-    except OSError as exc:
-        raise ConfigError(f"cannot read labels file {p}: {exc.strerror or exc}") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"labels file {p} is not valid YAML/JSON: {exc}") from None
+    data = read_yaml_file(p, ConfigError, "labels file")  # YAML reads JSON too
     return parse_labels(data, str(p))
 
 
