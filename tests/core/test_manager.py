@@ -364,3 +364,50 @@ def test_association_gates_with_the_mean_radius() -> None:
     assert b != a
     (c,) = m.update([obs(0.3, r=0.3, cls="couch", t=5.2)])
     assert c == a  # 0.3 m < 0.41 m
+
+
+def test_covisibility_stamps_are_capped_to_the_newest(monkeypatch: pytest.MonkeyPatch) -> None:
+    import artmap.core.manager as manager
+
+    monkeypatch.setattr(manager, "COVISIBILITY_STAMPS", 4)
+    t = seen_at(1, 0.0, [float(k) for k in range(12)])
+    # 9 stamps (> 2 * 4) at t=8 keep the newest 4 (5..8); then 9, 10, 11 are added
+    assert t.stamps == {k * S for k in range(5, 12)}
+    assert t.n_obs == 12  # the filter and the counts see every observation
+    other = seen_at(2, 0.1, [float(k) for k in range(20, 26)])
+    manager._absorb(t, other)  # 7 + 6 = 13 stamps > 8: the newest 4 stay
+    assert t.stamps == {k * S for k in range(22, 26)}
+
+
+def _long_run(cap: int | None, monkeypatch: pytest.MonkeyPatch) -> list:
+    """2000 frames at 10 Hz: two persons side by side (seen together in every frame), and a
+    plant the segmenter calls a vase in every third frame (never both in one frame)."""
+    import artmap.core.manager as manager
+
+    monkeypatch.setattr(manager, "COVISIBILITY_STAMPS", cap)
+    m = ArtifactsManager(inline(window=10))
+    rng = np.random.default_rng(0)
+    for k in range(2000):
+        t = 0.1 * k
+        jitter = rng.normal(0.0, 0.01, 3)
+        batch = [obs(0.0 + jitter[0], r=0.3, cls="person", t=t),
+                 obs(0.45 + jitter[1], r=0.3, cls="person", t=t),
+                 obs(4.0 + jitter[2], r=0.3, cls="vase" if k % 3 == 0 else "plant", t=t)]  # fmt: skip
+        m.update(batch)
+        if k % 10 == 9:
+            m.stabilize()
+    m.merge_overlapping(1.5)
+    tracks = sorted(m._stable.values(), key=lambda a: a.id)  # type: ignore[attr-defined]
+    assert max(len(a.stamps) for a in tracks) <= (2 * cap if cap else 2000)
+    return [a.snapshot() for a in tracks]
+
+
+def test_capped_stamps_give_the_same_final_merge(monkeypatch: pytest.MonkeyPatch) -> None:
+    every = _long_run(None, monkeypatch)
+    capped = _long_run(512, monkeypatch)
+    # the persons stay two (co-visible), the plant absorbs its vase labels: 3 artifacts
+    assert [a.class_name for a in every] == ["person", "person", "plant"]
+    assert len(capped) == len(every)
+    for a, b in zip(every, capped, strict=True):
+        assert (a.id, a.class_name, a.observations) == (b.id, b.class_name, b.observations)
+        assert np.array_equal(a.position, b.position) and a.radius == b.radius

@@ -42,6 +42,11 @@ from artmap.core.types import Artifact, Observation
 log = logging.getLogger(__name__)
 
 _NS = 1_000_000_000
+#: co-visibility memory: each artifact keeps the stamps of (at least) its most recent
+#: ``COVISIBILITY_STAMPS`` observations (at most twice that), so memory stays flat on long
+#: runs; two artifacts seen together within those count as co-visible for the final merge.
+#: None: keep every stamp (one int per observation, unbounded)
+COVISIBILITY_STAMPS: int | None = 512
 _SENSOR_KEYS: dict[frozenset, tuple[str, ...]] = {}
 
 
@@ -117,6 +122,12 @@ class ArtifactTrack:
         self.view_angle = 0.0
         self._add(obs, *_xyz(obs.position))
 
+    def _cap_stamps(self) -> None:
+        """Keep the newest :data:`COVISIBILITY_STAMPS` stamps once twice that many piled up."""
+        cap = COVISIBILITY_STAMPS
+        if cap is not None and len(self.stamps) > 2 * cap:
+            self.stamps = set(sorted(self.stamps)[-cap:])
+
     def add(self, obs: Observation) -> None:
         """Push one observation and recompute mu (Eq. 7), sigma (Eq. 8), mean radius and angle."""
         self._add(obs, *_xyz(obs.position))
@@ -128,6 +139,7 @@ class ArtifactTrack:
         self.n_obs += 1
         stamp = obs.stamp
         self.stamps.add(stamp)
+        self._cap_stamps()
         if stamp > self.last_seen:
             self.last_seen = stamp
         if stamp < self.first_seen:
@@ -584,6 +596,7 @@ def _absorb(keep: ArtifactTrack, gone: ArtifactTrack) -> None:
     keep.first_seen = min(keep.first_seen, gone.first_seen)
     keep.last_seen = max(keep.last_seen, gone.last_seen)
     keep.stamps |= gone.stamps
+    keep._cap_stamps()
     for k, v in gone.sensor_counts.items():
         keep.sensor_counts[k] = keep.sensor_counts.get(k, 0) + v
 
