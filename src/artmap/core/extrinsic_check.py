@@ -50,11 +50,11 @@ def depth_edges(
     lead = (1,) * (d.ndim - 2)
     if smooth > 1:
         d = ndimage.median_filter(d, size=(*lead, smooth, smooth), mode="nearest")
-    pad = [(0, 0)] * (d.ndim - 2) + [(1, 1), (1, 1)]
-    p = np.pad(d, pad, mode="edge")
-    dv = np.abs(p[..., :-2, 1:-1] + p[..., 2:, 1:-1] - 2.0 * d)
-    du = np.abs(p[..., 1:-1, :-2] + p[..., 1:-1, 2:] - 2.0 * d)
-    jump = np.maximum(dv, du) > np.maximum(abs_m, rel * d)
+    second = np.zeros_like(d)  # 0 on the border rows / columns, where it is undefined
+    second[..., 1:-1, :] = np.abs(d[..., :-2, :] + d[..., 2:, :] - 2.0 * d[..., 1:-1, :])
+    du = np.abs(d[..., :, :-2] + d[..., :, 2:] - 2.0 * d[..., :, 1:-1])
+    second[..., :, 1:-1] = np.maximum(second[..., :, 1:-1], du)
+    jump = second > np.maximum(abs_m, rel * d)
     hole = ~ndimage.binary_erosion(valid, np.ones((*lead, 3, 3), bool), border_value=1)
     return jump | hole
 

@@ -60,3 +60,17 @@ def test_cache_prunes_old_samples() -> None:
     with pytest.raises(TfLookupError):
         tf.lookup("map", "base", S)
     assert np.allclose(tf.lookup("map", "base", int(8.5 * S))[0, 3], 8.5)
+
+
+def test_chain_and_edge_for_diagnostics() -> None:
+    tf = TfBuffer()
+    tf.set_transform("map", "base", 0, base_pose(0.0, 0.0, 0.0))
+    tf.set_transform("map", "base", 2 * S, base_pose(1.0, 0.0, 0.0))
+    tf.set_transform("base", "cam", 0, np.eye(4), static=True)
+    tf.set_transform("odom", "lidar", 0, np.eye(4), static=True)
+    assert tf.chain("cam") == ["cam", "base", "map"]
+    assert tf.chain("lidar") == ["lidar", "odom"]  # a second tree: not connected to map
+    assert tf.chain("map") == ["map"]
+    assert tf.edge("base") == ("map", False, [0, 2 * S])
+    assert tf.edge("cam") == ("base", True, [0])
+    assert tf.edge("map") is None
