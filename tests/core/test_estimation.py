@@ -114,7 +114,8 @@ def test_voxel_downsample_hand_computed() -> None:
 )
 def test_voxel_downsample_matches_brute_force(pts: np.ndarray, voxel: float) -> None:
     origin = pts.min(axis=0) - voxel / 2
-    keys = np.floor((pts - origin) / voxel).astype(np.int64)
+    # the kernel's arithmetic: (p - origin) * (1 / voxel), which can differ from / voxel by an ulp
+    keys = np.floor((pts - origin) * (1.0 / voxel)).astype(np.int64)
     _, inv = np.unique(keys, axis=0, return_inverse=True)
     inv = inv.reshape(-1)
     expected = np.array([pts[inv == k].mean(axis=0) for k in range(inv.max() + 1)])

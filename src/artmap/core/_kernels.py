@@ -29,22 +29,56 @@ from numba import njit
 # --------------------------------------------------------------------------- radius neighbours
 
 
+# Grid sizes and cell keys are computed in float first: with huge finite coordinates
+# (or a tiny cell) ``floor((p - origin) / cell)`` does not fit an int64, the float ->
+# int conversion of such a value is undefined, and a key computed from it can index
+# anywhere. A dense table is used only when its cell count (a float product) is
+# small; int64 keys only when every axis has at most ``_AXIS_CELLS`` cells. Beyond
+# that the radius search uses coarser cells (exact: the distance test decides) and
+# the voxel grid sorts the voxel coordinates as floats (exact voxels).
+_AXIS_CELLS = 2.0**20  # per-axis cells of a keyed grid: (2^20 + 4)^3 < 2^63
+
+
 @njit(cache=True, nogil=True)
-def _min_max(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per-axis min and max of (N >= 1, 3) points (a loop: faster than strided column reductions)."""
-    lo = np.empty(3)
-    hi = np.empty(3)
-    for k in range(3):
-        lo[k] = points[0, k]
-        hi[k] = points[0, k]
-    for i in range(1, points.shape[0]):
+def _bounds(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Per-axis min and max of the finite coordinates of (N, 3) points, and whether all are finite.
+
+    An axis without a finite coordinate gets ``[0, 0]`` (a loop: faster than strided
+    column reductions).
+    """
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    finite = True
+    for i in range(points.shape[0]):
         for k in range(3):
             p = points[i, k]
+            if not math.isfinite(p):
+                finite = False
+                continue
             if p < lo[k]:
                 lo[k] = p
             if p > hi[k]:
                 hi[k] = p
-    return lo, hi
+    for k in range(3):
+        if lo[k] > hi[k]:
+            lo[k] = 0.0
+            hi[k] = 0.0
+    return lo, hi, finite
+
+
+@njit(cache=True, nogil=True)
+def _grid_cell(v: float, lo: float, inv2: float, limit: float) -> int:
+    """``floor((v - lo) * inv2 / 2)`` clamped to ``[0, limit]`` (NaN -> 0), without overflow.
+
+    Computed as ``(v / 2 - lo / 2) * inv2``: the halves cannot overflow, and for
+    normal floats the result is bit-identical to ``floor((v - lo) * (inv2 / 2))``.
+    """
+    t = np.floor((0.5 * v - 0.5 * lo) * inv2)
+    if not t >= 0.0:
+        return np.int64(0)
+    if t > limit:
+        return np.int64(limit)
+    return np.int64(t)
 
 
 @njit(cache=True, nogil=True)
@@ -70,19 +104,27 @@ def _ring_offsets(dy: int, dz: int) -> np.ndarray:
 
 @njit(cache=True, nogil=True)
 def _radius_counts_sorted(points: np.ndarray, radius: float, cap: int, counts: np.ndarray) -> None:
-    """:func:`radius_neighbor_counts` for sparse clouds: sorted cell keys + binary searches."""
+    """:func:`radius_neighbor_counts` for sparse clouds: sorted cell keys + binary searches.
+
+    Cells of side ``radius`` (a point's neighbours are within one cell on each
+    axis); an axis spanning more than 2^20 radii gets cells of its extent / 2^20
+    so that the keys fit an int64 (more candidates, the same counts: every
+    candidate is distance-tested). A non-finite coordinate gets a clamped cell; it
+    is never within the radius of anything (its distances are inf or NaN).
+    """
     n = points.shape[0]
-    inv = 1.0 / radius
     r2 = radius * radius
-    mins, _ = _min_max(points)
+    mins, maxs, _ = _bounds(points)
+    inv2 = np.empty(3)
+    for k in range(3):
+        half = 0.5 * maxs[k] - 0.5 * mins[k]  # half the extent: cannot overflow
+        inv2[k] = 2.0 / max(radius, half * (2.0 / _AXIS_CELLS))
+    dim = np.int64(_AXIS_CELLS) + 4
+    dims = np.full(3, dim, dtype=np.int64)
     cells = np.empty((n, 3), dtype=np.int64)
-    dims = np.zeros(3, dtype=np.int64)
     for i in range(n):
-        for k in range(3):
-            c = np.int64(np.floor((points[i, k] - mins[k]) * inv)) + 1  # +1: room for -1
-            cells[i, k] = c
-            if c + 2 > dims[k]:
-                dims[k] = c + 2
+        for k in range(3):  # +1: room for -1
+            cells[i, k] = _grid_cell(points[i, k], mins[k], inv2[k], _AXIS_CELLS) + 1
     keys = (cells[:, 0] * dims[1] + cells[:, 1]) * dims[2] + cells[:, 2]
     order = np.argsort(keys)
     sorted_keys = keys[order]
@@ -142,15 +184,16 @@ def _radius_counts(
     # all; the others search the 124 cells within 2 cells, nearest first.
     inv = 1.0 / (radius / math.sqrt(3.0) * (1.0 - 1e-9))
     r2 = radius * radius
-    mins, maxs = _min_max(points)
-    dims = np.empty(3, dtype=np.int64)
+    mins, maxs, finite = _bounds(points)
+    ext = np.empty(3)
     for k in range(3):  # floor is monotonic: the max cell is the cell of the max
-        dims[k] = np.int64(np.floor((maxs[k] - mins[k]) * inv)) + 5  # 2 cells of padding
-    n_cells = dims[0] * dims[1] * dims[2]
-    finite = np.isfinite(mins).all() and np.isfinite(maxs).all()
-    if not finite or n_cells <= 0 or n_cells > 4 * n + 65536 or n_cells + 1 > start.shape[0]:
+        ext[k] = np.floor((maxs[k] - mins[k]) * inv) + 5.0  # 2 cells of padding
+    n_cells_f = ext[0] * ext[1] * ext[2]  # in float: an int64 product could wrap
+    if not (finite and n_cells_f <= 4 * n + 65536 and n_cells_f + 1 <= start.shape[0]):
         _radius_counts_sorted(points, radius, cap, counts)
         return
+    dims = ext.astype(np.int64)
+    n_cells = dims[0] * dims[1] * dims[2]
     dy, dz = dims[1], dims[2]
     start[: n_cells + 1] = 0
     for i in range(n):
@@ -210,11 +253,13 @@ def radius_neighbor_counts(points: np.ndarray, radius: float, cap: int) -> np.nd
     points is done without a distance test; the others test the points of the
     124 cells within two cells, nearest cells first, and stop at ``cap``. The
     cost is O(N + cells) plus O(cap) tests per point in sparse cells. Clouds whose
-    grid would be much larger than the point count use sorted cell keys instead.
+    grid would be much larger than the point count use sorted cell keys instead
+    (:func:`_radius_counts_sorted`: any finite coordinates; a non-finite point has
+    no neighbours and is nobody's neighbour).
 
     Args:
         points: (N, 3) float64 [m].
-        radius: search radius [m] (inclusive: distance <= radius counts).
+        radius: search radius [m], finite and > 0 (inclusive: distance <= radius counts).
         cap: stop counting at this many neighbours.
 
     Returns:
@@ -224,6 +269,8 @@ def radius_neighbor_counts(points: np.ndarray, radius: float, cap: int) -> np.nd
     counts = np.zeros(n, dtype=np.int64)
     if n == 0 or cap <= 0:
         return counts
+    if not (radius > 0.0 and radius < np.inf):
+        raise ValueError("radius must be finite and > 0")
     _radius_counts(
         points,
         radius,
@@ -241,86 +288,152 @@ def radius_neighbor_counts(points: np.ndarray, radius: float, cap: int) -> np.nd
 
 
 @njit(cache=True, nogil=True)
+def _voxel_sorted(pts: np.ndarray, origin: np.ndarray, inv: float, out: np.ndarray) -> int:
+    """Voxel centroids of (M, 3) points by sorting their voxels: writes ``out[:nvox]``, returns nvox.
+
+    Voxel ``floor((p - origin) * inv)`` per axis, computed in float (halves first,
+    so it cannot overflow). When every axis has at most 2^20 voxels the voxels are
+    int64 keys (stable sort: each centroid sums its points in input order, as the
+    dense table does). Otherwise (huge finite coordinates, a tiny voxel, non-finite
+    points) the float voxel coordinates are sorted lexicographically, which is the
+    same order, and each centroid is accumulated relative to the voxel's first
+    point so that it cannot overflow either. ``out`` has >= M rows.
+    """
+    m = pts.shape[0]
+    if m == 0:
+        return 0
+    cell = np.empty((m, 3))
+    keyed = True
+    inv2 = 2.0 * inv
+    for j in range(m):
+        for k in range(3):
+            c = np.floor((0.5 * pts[j, k] - 0.5 * origin[k]) * inv2)
+            cell[j, k] = c
+            if not (c >= 0.0 and c <= _AXIS_CELLS):
+                keyed = False
+    if keyed:
+        dim = np.int64(_AXIS_CELLS) + 1
+        keys = np.empty(m, dtype=np.int64)
+        for j in range(m):
+            keys[j] = (np.int64(cell[j, 0]) * dim + np.int64(cell[j, 1])) * dim + np.int64(
+                cell[j, 2]
+            )
+        order = np.argsort(keys, kind="mergesort")
+    else:  # lexicographic (x, y, z): stable sorts by z, then y, then x
+        order = np.argsort(cell[:, 2], kind="mergesort")
+        order = order[np.argsort(cell[order, 1], kind="mergesort")]
+        order = order[np.argsort(cell[order, 0], kind="mergesort")]
+    base = np.zeros(3)
+    nvox = 0
+    cnt = 0
+    prev = -1
+    for t in range(m):
+        j = order[t]
+        if prev < 0 or (
+            cell[j, 0] != cell[prev, 0]
+            or cell[j, 1] != cell[prev, 1]
+            or cell[j, 2] != cell[prev, 2]
+        ):
+            if nvox > 0:
+                for k in range(3):
+                    out[nvox - 1, k] = base[k] + out[nvox - 1, k] / cnt
+            for k in range(3):
+                base[k] = 0.0 if keyed else pts[j, k]
+                out[nvox, k] = 0.0
+            nvox += 1
+            cnt = 0
+        cnt += 1
+        for k in range(3):
+            out[nvox - 1, k] += pts[j, k] - base[k]
+        prev = j
+    for k in range(3):
+        out[nvox - 1, k] = base[k] + out[nvox - 1, k] / cnt
+    return nvox
+
+
+@njit(cache=True, nogil=True)
 def voxel_centroids(points: np.ndarray, voxel_size: float) -> np.ndarray:
     """Voxel-grid filter: the mean of the points in each occupied voxel.
 
     Grid origin ``min(points) - voxel_size / 2`` (as PCL / Open3D). A dense
     accumulator is used when the grid is small compared to the cloud, else the
-    keys are sorted.
+    voxels are sorted (:func:`_voxel_sorted`: exact for any finite coordinates,
+    also when the voxel indices do not fit an int64).
 
     Args:
-        points: (N, 3) float64 [m], N >= 1.
+        points: (N, 3) float64 [m], N >= 1; voxel_size: leaf size [m], finite and > 0.
 
     Returns:
-        (M, 3) voxel centroids in increasing voxel-key order.
+        (M, 3) voxel centroids in increasing voxel-key order (lexicographic in x, y, z).
     """
     n = points.shape[0]
+    if not (voxel_size > 0.0 and voxel_size < np.inf):
+        raise ValueError("voxel_size must be finite and > 0")
     inv = 1.0 / voxel_size
-    origin, _ = _min_max(points)
+    origin, hi, finite = _bounds(points)
+    n_cells_f = 1.0
     for k in range(3):
         origin[k] -= 0.5 * voxel_size
-    idx = np.empty((n, 3), dtype=np.int64)
+        n_cells_f *= np.floor((hi[k] - origin[k]) * inv) + 1.0
+    if not (finite and n_cells_f <= 8 * n + 4096):  # in float: an int64 product could wrap
+        out = np.empty((n, 3))
+        return out[: _voxel_sorted(points, origin, inv, out)].copy()
     dims = np.ones(3, dtype=np.int64)
-    for i in range(n):
-        for k in range(3):
-            c = np.int64(np.floor((points[i, k] - origin[k]) * inv))
-            idx[i, k] = c
-            if c + 1 > dims[k]:
-                dims[k] = c + 1
-    keys = (idx[:, 0] * dims[1] + idx[:, 1]) * dims[2] + idx[:, 2]
-    n_cells = dims[0] * dims[1] * dims[2]
-    if n_cells <= 8 * n + 4096:
-        sums = np.zeros((n_cells, 3))
-        counts = np.zeros(n_cells, dtype=np.int64)
-        for i in range(n):
-            key = keys[i]
-            counts[key] += 1
-            for k in range(3):
-                sums[key, k] += points[i, k]
-        m = 0
-        for c in range(n_cells):
-            if counts[c] > 0:
-                m += 1
-        out = np.empty((m, 3))
-        j = 0
-        for c in range(n_cells):
-            if counts[c] > 0:
-                for k in range(3):
-                    out[j, k] = sums[c, k] / counts[c]
-                j += 1
-        return out
-    order = np.argsort(keys)
-    m = 1
-    for i in range(1, n):
-        if keys[order[i]] != keys[order[i - 1]]:
-            m += 1
-    out = np.zeros((m, 3))
-    j = 0
-    cnt = 0
-    for i in range(n):
-        q = order[i]
-        if i > 0 and keys[q] != keys[order[i - 1]]:
-            for k in range(3):
-                out[j, k] /= cnt
-            j += 1
-            cnt = 0
-        for k in range(3):
-            out[j, k] += points[q, k]
-        cnt += 1
     for k in range(3):
-        out[j, k] /= cnt
+        dims[k] = np.int64(np.floor((hi[k] - origin[k]) * inv)) + 1
+    n_cells = dims[0] * dims[1] * dims[2]
+    sums = np.zeros((n_cells, 3))
+    counts = np.zeros(n_cells, dtype=np.int64)
+    for i in range(n):
+        key = (
+            np.int64(np.floor((points[i, 0] - origin[0]) * inv)) * dims[1]
+            + np.int64(np.floor((points[i, 1] - origin[1]) * inv))
+        ) * dims[2] + np.int64(np.floor((points[i, 2] - origin[2]) * inv))
+        counts[key] += 1
+        for k in range(3):
+            sums[key, k] += points[i, k]
+    m = 0
+    for c in range(n_cells):
+        if counts[c] > 0:
+            m += 1
+    out = np.empty((m, 3))
+    j = 0
+    for c in range(n_cells):
+        if counts[c] > 0:
+            for k in range(3):
+                out[j, k] = sums[c, k] / counts[c]
+            j += 1
     return out
 
 
 # --------------------------------------------------------------------------- depth clusters
 
+_BIN_LIMIT = 2.0**40
+_HIST_BINS = 2**24  # cluster_select: bins further than this beyond the nearest are pooled
+
 
 @njit(cache=True, nogil=True)
 def exact_bin(z: float, k: float, g: float, inv_w: float) -> int:
-    """Depth-cluster bin of ``z``: ``floor(log1p(z * k) / g)`` (``floor(z * inv_w)`` when g == 0)."""
-    if g > 0.0:
-        return np.int64(math.floor(math.log1p(z * k) / g))
-    return np.int64(math.floor(z * inv_w))
+    """Depth-cluster bin of ``z``: ``floor(log1p(z * k) / g)`` (``floor(z * inv_w)`` when g == 0).
+
+    Clamped to ``+-2^40`` (NaN to the low end), far beyond any real depth's bin.
+    """
+    t = np.floor(math.log1p(z * k) / g) if g > 0.0 else np.floor(z * inv_w)
+    if not t >= -_BIN_LIMIT:  # NaN too: clamped, never converted out of the int64 range
+        return np.int64(-_BIN_LIMIT)
+    return np.int64(min(t, _BIN_LIMIT))
+
+
+@njit(cache=True, nogil=True)
+def _lut_bin(
+    z: float, lut: np.ndarray, lut_inv_step: float, n_bins: int, k: float, g: float, inv_w: float
+) -> int:
+    """Bin of depth ``z`` through the LUT (exact where ambiguous or outside it), clamped to ``[0, n_bins)``."""
+    t = z * lut_inv_step
+    b = lut[np.int64(t)] if 0.0 <= t < lut.shape[0] else -1
+    if b < 0:
+        b = exact_bin(z, k, g, inv_w)
+    return min(max(b, 0), n_bins - 1)
 
 
 @njit(cache=True, nogil=True)
@@ -390,7 +503,10 @@ def cluster_select(
     max_gap_bins: int,
     dominance: float,
 ) -> np.ndarray:
-    """Boolean selection of the nearest dominant depth cluster of (N >= 1,) positive depths."""
+    """Boolean selection of the nearest dominant depth cluster of (N >= 1,) positive depths.
+
+    Depths more than 2^24 bins beyond the nearest share the last histogram bin.
+    """
     n = depth.shape[0]
     bins = np.empty(n, dtype=np.int64)
     bmin = np.int64(2**62)
@@ -400,14 +516,15 @@ def cluster_select(
         bins[i] = b
         bmin = min(bmin, b)
         bmax = max(bmax, b)
-    hist = np.zeros(bmax - bmin + 1, dtype=np.int64)
+    span = min(bmax - bmin, _HIST_BINS - 1)  # far bins pooled: a bounded histogram
+    hist = np.zeros(span + 1, dtype=np.int64)
     for i in range(n):
-        hist[bins[i] - bmin] += 1
+        bins[i] = min(bins[i] - bmin, span)
+        hist[bins[i]] += 1
     lo, hi = cluster_range(hist, valley_fraction, max_gap_bins, dominance)
     out = np.empty(n, dtype=np.bool_)
     for i in range(n):
-        b = bins[i] - bmin
-        out[i] = lo <= b <= hi
+        out[i] = lo <= bins[i] <= hi
     return out
 
 
@@ -509,7 +626,6 @@ def camera_cloud_stats(
     pix = ws64[:n]  # packed (row << 32) | col of the valid pixels
     # pass 1: gather the valid depths, bin them
     hist = np.zeros(n_bins, dtype=np.int64)
-    n_lut = lut.shape[0]
     nv = 0
     tail = 8 * nw
     row = 0
@@ -528,12 +644,8 @@ def camera_cloud_stats(
                 pix[nv] = (np.int64(row) << 32) | np.int64(i - row_start)
                 nv += 1
                 if cluster:  # bin through the LUT, exact where ambiguous; clamped
-                    zf = np.float64(z)
-                    q = np.int64(zf * lut_inv_step) if zf >= 0.0 else -1
-                    b = lut[q] if 0 <= q < n_lut else -1
-                    if b < 0:
-                        b = exact_bin(zf, bin_k, bin_g, bin_inv_w)
-                    hist[min(max(b, 0), n_bins - 1)] += 1
+                    b = _lut_bin(np.float64(z), lut, lut_inv_step, n_bins, bin_k, bin_g, bin_inv_w)
+                    hist[b] += 1
         i += 1
     out[0] = nv
     if nv < min_points or nv == 0:
@@ -554,11 +666,7 @@ def camera_cloud_stats(
         c = p & 0xFFFFFFFF
         zf = np.float64(depth[r * width + c])
         if cluster:  # the same bin as in pass 1
-            q = np.int64(zf * lut_inv_step) if zf >= 0.0 else -1
-            b = lut[q] if 0 <= q < n_lut else -1
-            if b < 0:
-                b = exact_bin(zf, bin_k, bin_g, bin_inv_w)
-            b = min(max(b, 0), n_bins - 1)
+            b = _lut_bin(zf, lut, lut_inv_step, n_bins, bin_k, bin_g, bin_inv_w)
             if b < lo or b > hi:
                 continue
         x = (np.float64(c) - cx) * zf / fx
@@ -577,13 +685,16 @@ def camera_cloud_stats(
     inv = 1.0 / voxel_size
     origin = np.empty(3)
     dims = np.empty(3, dtype=np.int64)
+    n_cells_f = 1.0
     for k in range(3):
         origin[k] = mn[k] - 0.5 * voxel_size
-        dims[k] = np.int64(np.floor((mx[k] - origin[k]) * inv)) + 1
-    n_cells = dims[0] * dims[1] * dims[2]
+        n_cells_f *= np.floor((mx[k] - origin[k]) * inv) + 1.0  # in float: no int64 wrap
     nvox = 0
     finite = np.isfinite(mn).all() and np.isfinite(mx).all()
-    if finite and 0 < n_cells <= n_table:
+    if finite and n_cells_f <= n_table:
+        for k in range(3):
+            dims[k] = np.int64(np.floor((mx[k] - origin[k]) * inv)) + 1
+        n_cells = dims[0] * dims[1] * dims[2]
         dcount = ws32[:n_cells]
         dsum = wsf[: 3 * n_cells]
         for j in range(m):
@@ -604,30 +715,8 @@ def camera_cloud_stats(
                     dsum[3 * key + k] = 0.0
                 dcount[key] = 0
                 nvox += 1
-    else:  # huge grid (or non-finite points): stable sort of the voxel keys
-        keys = np.empty(m, dtype=np.int64)
-        for j in range(m):
-            keys[j] = (
-                np.int64(np.floor((pts[3 * j] - origin[0]) * inv)) * dims[1]
-                + np.int64(np.floor((pts[3 * j + 1] - origin[1]) * inv))
-            ) * dims[2] + np.int64(np.floor((pts[3 * j + 2] - origin[2]) * inv))
-        order = np.argsort(keys, kind="mergesort")
-        cnt = 0
-        for t in range(m):
-            j = order[t]
-            if t == 0 or keys[j] != keys[order[t - 1]]:
-                if t > 0:
-                    for k in range(3):
-                        cent_all[3 * nvox - 3 + k] /= cnt
-                for k in range(3):
-                    cent_all[3 * nvox + k] = 0.0
-                nvox += 1
-                cnt = 0
-            cnt += 1
-            for k in range(3):
-                cent_all[3 * nvox - 3 + k] += pts[3 * j + k]
-        for k in range(3):
-            cent_all[3 * nvox - 3 + k] /= cnt
+    else:  # huge grid (or non-finite points): sorted voxels
+        nvox = _voxel_sorted(pts[: 3 * m].reshape((m, 3)), origin, inv, cent_all.reshape((n, 3)))
     cent = cent_all[: 3 * nvox].reshape((nvox, 3))
     # radius outlier removal on the voxel centroids
     counts = ws64[n : 2 * n]
@@ -719,8 +808,10 @@ def lidar_mask_select(
     n = pixels.shape[0]
     sel = np.empty(n, dtype=np.int64)
     m = 0
+    n_px = mask.shape[0]
     for i in range(n):
-        if mask[pixels[i]] != 0:
+        p = pixels[i]
+        if 0 <= p < n_px and mask[p] != 0:  # a pixel outside the image is in no mask
             sel[m] = i
             m += 1
     if m < min_points or m == 0:

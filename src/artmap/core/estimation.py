@@ -30,6 +30,7 @@ from artmap.core import _kernels
 from artmap.core._kernels import radius_neighbor_counts, voxel_centroids
 from artmap.core.params import CameraCentroidParams, DepthClusterParams, LidarCentroidParams
 from artmap.core.types import BoolArray, CameraIntrinsics, FloatArray
+from artmap.errors import InputError
 
 
 @dataclass(frozen=True, slots=True)
@@ -193,8 +194,16 @@ def voxel_downsample(points: FloatArray, voxel_size: float) -> FloatArray:
     Open3D's ``voxel_down_sample``), so results match those libraries.
 
     Args:
-        points: (N, 3) [m]. Returns (M, 3), M <= N, in voxel-key order.
+        points: (N, 3) [m], any finite values (non-finite points end in voxels of their own).
+        voxel_size: leaf size [m], finite and > 0.
+
+    Returns:
+        (M, 3), M <= N, in voxel-key order.
+
+    Raises:
+        InputError: for a voxel size that is not finite and > 0.
     """
+    _check_size("voxel_size", voxel_size)
     if len(points) == 0:
         return points
     return voxel_centroids(np.ascontiguousarray(points, dtype=np.float64), float(voxel_size))
@@ -208,11 +217,23 @@ def radius_outlier_filter(points: FloatArray, radius: float, min_neighbors: int)
     returns the point itself but it keeps points whose search finds *more than*
     ``nb_points``, i.e. at least ``nb_points`` others (checked against Open3D 0.20; its
     radius is strict, ours inclusive, which only matters for points exactly ``radius`` apart).
+
+    Any finite coordinates work (also far beyond the grid an int64 can index); a
+    point with a non-finite coordinate has no neighbours.
+
+    Raises:
+        InputError: for a radius that is not finite and > 0.
     """
+    _check_size("radius", radius)
     if min_neighbors <= 0 or len(points) == 0:
         return points
     counts = radius_neighbor_counts(np.ascontiguousarray(points), float(radius), int(min_neighbors))
     return points[counts >= min_neighbors]
+
+
+def _check_size(name: str, value: float) -> None:
+    if not (isinstance(value, (int, float, np.floating, np.integer)) and 0 < value < math.inf):
+        raise InputError(f"{name}: must be a finite number > 0, got {value!r}")
 
 
 def radius_from_extents(points: FloatArray, scale: float) -> float:

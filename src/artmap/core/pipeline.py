@@ -148,9 +148,17 @@ class ArtifactsMapper:
     def _checked(
         self, frame: Frame, detections: Sequence[Detection], on_error: str
     ) -> list[Detection]:
+        if not isinstance(frame, Frame):
+            raise InputError(f"process: expected a Frame, got {type(frame).__name__}")
+        if detections is None or isinstance(detections, (str, bytes)):
+            raise InputError(
+                f"process: expected a sequence of Detection, got {type(detections).__name__}"
+            )
         shape = frame.intrinsics.shape
         good = []
         for i, det in enumerate(detections):
+            if not isinstance(det, Detection):
+                raise InputError(f"detection {i}: expected a Detection, got {type(det).__name__}")
             if det.mask.shape != shape:
                 msg = f"detection {i} ({det.class_name}): mask shape {det.mask.shape} != image shape {shape}"
                 if on_error == "raise":

@@ -7,13 +7,25 @@ z forward, pixel ``(u, v)`` = (column, row) with integer coordinates at pixel
 centres.
 
 Every constructor validates its input and raises :class:`artmap.errors.InputError`
-naming the offending field, so bad data is caught where it enters.
+naming the offending field, so bad data is caught where it enters. Beyond being
+finite, values must lie in these documented ranges (far outside any real robot,
+and small enough that no computation downstream can overflow):
+
+* focal lengths ``fx, fy`` in ``[1, 1e6]`` px, principal point ``|cx|, |cy| <= 1e6`` px,
+  image ``width, height`` in ``[1, 100000]`` px;
+* transform translations ``|t| <= 1e6`` m on each axis (:data:`MAX_COORDINATE`);
+* ``depth_scale`` in ``[1e-6, 10]`` m per raw unit;
+* detection scores in ``[0, 1]``.
+
+Depth and lidar values need no range check: depth outside the camera's valid
+range and lidar points outside the lidar's range are dropped by the estimators.
 """
 
 from __future__ import annotations
 
 import enum
 import math
+import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -24,6 +36,31 @@ from artmap.errors import InputError
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
+
+MAX_COORDINATE = 1e6
+"""Largest accepted translation of a transform, per axis [m]."""
+FOCAL_RANGE = (1.0, 1e6)
+"""Accepted focal lengths ``fx, fy`` [px]."""
+MAX_PRINCIPAL_POINT = 1e6
+"""Largest accepted ``|cx|, |cy|`` [px]."""
+MAX_IMAGE_SIZE = 100_000
+"""Largest accepted image width or height [px]."""
+DEPTH_SCALE_RANGE = (1e-6, 10.0)
+"""Accepted ``Frame.depth_scale`` [m per raw unit]."""
+
+
+def real_number(name: str, value: Any) -> float:
+    """``value`` as a float when it is a finite real number (numpy scalars included, bool not).
+
+    Raises:
+        InputError: for None, strings, bools, NaN and infinities.
+    """
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise InputError(f"{name}: must be a finite number, got {value!r}")
+    out = float(value)
+    if not math.isfinite(out):
+        raise InputError(f"{name}: must be a finite number, got {value!r}")
+    return out
 
 
 class Sensor(enum.StrEnum):
@@ -45,14 +82,18 @@ def check_transform(name: str, T: Any) -> FloatArray:
     """Validate a 4x4 rigid transform and return it as a float64 array.
 
     Raises:
-        InputError: when the shape is wrong, an entry is not finite, the last
-            row is not ``[0, 0, 0, 1]`` or the rotation block is not orthonormal.
+        InputError: when the shape is wrong, an entry is not finite, a
+            translation exceeds :data:`MAX_COORDINATE` m, the last row is not ``[0, 0, 0, 1]`` or the rotation block is not orthonormal.
     """
     arr = np.asarray(T, dtype=np.float64)
     if arr.shape != (4, 4):
         raise InputError(f"{name}: expected a 4x4 transform, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise InputError(f"{name}: transform has non-finite entries")
+    if np.abs(arr[:3, 3]).max() > MAX_COORDINATE:
+        raise InputError(
+            f"{name}: translation {arr[:3, 3].tolist()} is beyond +-{MAX_COORDINATE:g} m"
+        )
     if not np.allclose(arr[3], (0.0, 0.0, 0.0, 1.0), atol=1e-9):
         raise InputError(f"{name}: last row must be [0, 0, 0, 1], got {arr[3].tolist()}")
     R = arr[:3, :3]
@@ -67,8 +108,10 @@ class CameraIntrinsics:
     """Pinhole intrinsics of the (depth-aligned) RGB camera, no distortion.
 
     Attributes:
-        fx, fy: focal lengths [px]; cx, cy: principal point [px];
-        width, height: image size [px].
+        fx, fy: focal lengths [px], in :data:`FOCAL_RANGE`; cx, cy: principal
+            point [px], ``|c| <=`` :data:`MAX_PRINCIPAL_POINT`; any real number
+            (numpy scalars too), stored as float.
+        width, height: image size [px], 1 to :data:`MAX_IMAGE_SIZE`.
     """
 
     fx: float
@@ -80,18 +123,30 @@ class CameraIntrinsics:
 
     def __post_init__(self) -> None:
         for name in ("fx", "fy", "cx", "cy"):
-            value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise InputError(f"CameraIntrinsics.{name}: must be a finite number, got {value!r}")
-        if self.fx <= 0 or self.fy <= 0:
+            object.__setattr__(
+                self, name, real_number(f"CameraIntrinsics.{name}", getattr(self, name))
+            )
+        lo, hi = FOCAL_RANGE
+        if not (lo <= self.fx <= hi and lo <= self.fy <= hi):
             raise InputError(
-                f"CameraIntrinsics: focal lengths must be > 0, got fx={self.fx}, fy={self.fy}"
+                f"CameraIntrinsics: focal lengths must be in [{lo:g}, {hi:g}] px, "
+                f"got fx={self.fx}, fy={self.fy}"
+            )
+        if max(abs(self.cx), abs(self.cy)) > MAX_PRINCIPAL_POINT:
+            raise InputError(
+                f"CameraIntrinsics: principal point beyond +-{MAX_PRINCIPAL_POINT:g} px, "
+                f"got cx={self.cx}, cy={self.cy}"
             )
         for name in ("width", "height"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value <= 0:
+            if (
+                isinstance(value, (bool, np.bool_))
+                or not isinstance(value, (int, np.integer))
+                or not 0 < value <= MAX_IMAGE_SIZE
+            ):
                 raise InputError(
-                    f"CameraIntrinsics.{name}: must be a positive integer, got {value!r}"
+                    f"CameraIntrinsics.{name}: must be an integer in [1, {MAX_IMAGE_SIZE}], "
+                    f"got {value!r}"
                 )
         object.__setattr__(self, "width", int(self.width))
         object.__setattr__(self, "height", int(self.height))
@@ -105,6 +160,53 @@ class CameraIntrinsics:
     def shape(self) -> tuple[int, int]:
         """Image shape as ``(height, width)``, the numpy order."""
         return (self.height, self.width)
+
+    @classmethod
+    def from_projection(
+        cls, P: Any, width: int, height: int
+    ) -> tuple[CameraIntrinsics, FloatArray]:
+        """Split a 3x4 projection matrix ``P = K [R | t]`` into intrinsics and a transform.
+
+        Datasets give projection matrices rather than K: KITTI's ``P2`` takes a point in the
+        rectified camera-0 frame to camera-2 pixels and holds camera 2's baseline in its
+        4th column (``P2[0, 3] = fx tx``, 45 px at 1 m). Dropping that column shifts every
+        lidar projection by ``fx tx / z`` px. This returns the intrinsics and
+        ``T_camera_reference`` (4x4: reference frame of P -> this camera's optical frame),
+        to be composed into ``T_camera_lidar`` (``T_camera_reference @ T_reference_lidar``).
+
+        Args:
+            P: (3, 4) projection matrix [px]; its left 3x3 block must be invertible and
+                its RQ factor K must have no skew (``|K[0, 1]| <= 1e-6 fx``).
+            width, height: image size [px].
+
+        Returns:
+            ``(intrinsics, T_camera_reference)`` with ``intrinsics.K @ T[:3] == P`` up to
+            the projective scale.
+
+        Raises:
+            InputError: for a P that is not 3x4 and finite, singular, or skewed.
+        """
+        from scipy.linalg import rq
+
+        M = np.asarray(P, dtype=np.float64)
+        if M.shape != (3, 4) or not np.all(np.isfinite(M)):
+            raise InputError(f"from_projection: P must be a finite 3x4 matrix, got {M.shape}")
+        if abs(np.linalg.det(M[:, :3])) < 1e-12:
+            raise InputError("from_projection: the left 3x3 block of P is singular")
+        K, R = rq(M[:, :3])
+        signs = np.diag(np.sign(np.diag(K)))  # RQ is unique up to signs: make diag(K) > 0
+        K, R = K @ signs, signs @ R
+        scale = K[2, 2]
+        t = np.linalg.solve(K, M[:, 3])
+        K = K / scale
+        if np.linalg.det(R) < 0:  # P given up to a negative scale
+            R, t = -R, -t
+        if abs(K[0, 1]) > 1e-6 * abs(K[0, 0]):
+            raise InputError(f"from_projection: skewed camera (K[0, 1] = {K[0, 1]:.3g} px)")
+        T = np.eye(4)
+        T[:3, :3] = R
+        T[:3, 3] = t
+        return cls(K[0, 0], K[1, 1], K[0, 2], K[1, 2], width, height), T
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -126,7 +228,11 @@ class Frame:
         T_map_base: optional (4, 4) robot base frame -> map frame, for the view
             angle of Eq. (6). When absent a level base frame is derived from the
             camera pose (see :func:`artmap.core.geometry.base_from_camera`).
-        depth_scale: metres per raw unit for integer depth (e.g. 0.001 for mm).
+        depth_scale: metres per raw unit for integer depth (e.g. 0.001 for mm),
+            in :data:`DEPTH_SCALE_RANGE`.
+
+    Transforms are checked by :func:`check_transform` (translations within
+    :data:`MAX_COORDINATE` m).
     """
 
     stamp: int
@@ -165,8 +271,13 @@ class Frame:
                 raise InputError(
                     f"Frame.depth: dtype {depth.dtype} is neither float metres nor uint raw depth"
                 )
-            if not (math.isfinite(self.depth_scale) and self.depth_scale > 0):
-                raise InputError(f"Frame.depth_scale: must be > 0, got {self.depth_scale}")
+            scale = real_number("Frame.depth_scale", self.depth_scale)
+            lo, hi = DEPTH_SCALE_RANGE
+            if not lo <= scale <= hi:
+                raise InputError(
+                    f"Frame.depth_scale: must be in [{lo:g}, {hi:g}] m per unit, got {scale}"
+                )
+            object.__setattr__(self, "depth_scale", scale)
             object.__setattr__(self, "depth", depth)
         if self.rgb is not None:
             rgb = np.asarray(self.rgb)
@@ -231,8 +342,10 @@ class Detection:
             raise InputError(
                 f"Detection.class_name: expected a non-empty string, got {self.class_name!r}"
             )
-        if not (math.isfinite(self.score) and 0.0 <= self.score <= 1.0):
+        score = real_number("Detection.score", self.score)
+        if not 0.0 <= score <= 1.0:
             raise InputError(f"Detection.score: must be in [0, 1], got {self.score}")
+        object.__setattr__(self, "score", score)
         mask = np.asarray(self.mask)
         if mask.ndim != 2:
             raise InputError(f"Detection.mask: expected a 2-D mask, got shape {mask.shape}")
