@@ -174,6 +174,7 @@ def register(app: typer.Typer, console: Console) -> None:
         """
         from artmap.cli.main import _load, write_run_files
         from artmap.io.recording import map_recording, open_recording
+        from artmap.io.output import writable_folder
         from artmap.io.recording.mapping import describe_topics
         from artmap.mapper import Mapper
 
@@ -203,7 +204,7 @@ def register(app: typer.Typer, console: Console) -> None:
         cfg = _load(config, sensors, {"manager": {"stabilizer": "inline"}})
         seg = _segmenter(segmenter, model, names, classes, conf, iou, providers)
         mapper = Mapper(cfg, frame_id=rec_cfg.frames.map)
-        out.mkdir(parents=True, exist_ok=True)
+        writable_folder(out)  # before the recording is read, not after
         map_path = out / "artifacts.yaml"
         markers_path = out / "markers.mcap" if markers else None
         t0 = time.perf_counter()

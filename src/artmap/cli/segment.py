@@ -147,6 +147,10 @@ def register(app: typer.Typer, console: Console) -> None:
         ] = None,
     ) -> None:
         """Segment images with a real model and list the detections (class, score, box, mask size)."""
+        from artmap.io.output import writable_folder, writing
+
+        if out is not None:
+            writable_folder(out)
         seg = make_segmenter(segmenter, model, names, classes, conf, iou, providers)
         report = []
         for path in images:
@@ -176,11 +180,13 @@ def register(app: typer.Typer, console: Console) -> None:
             )
             if out is not None:
                 image_mod: Any = require("PIL.Image", "onnx")
-                out.mkdir(parents=True, exist_ok=True)
-                image_mod.fromarray(overlay(rgb, dets)).save(out / f"{path.stem}_segments.png")
+                with writing(out / f"{path.stem}_segments.png"):
+                    image_mod.fromarray(overlay(rgb, dets)).save(out / f"{path.stem}_segments.png")
                 labels = instance_labels(rgb.shape[:2], dets)
-                image_mod.fromarray(labels).save(out / f"{path.stem}_masks.png")
+                with writing(out / f"{path.stem}_masks.png"):
+                    image_mod.fromarray(labels).save(out / f"{path.stem}_masks.png")
         if out is not None:
             from artmap.io.atomic import atomic_write_text
 
-            atomic_write_text(out / "detections.json", json.dumps(report, indent=2) + "\n")
+            with writing(out / "detections.json"):
+                atomic_write_text(out / "detections.json", json.dumps(report, indent=2) + "\n")

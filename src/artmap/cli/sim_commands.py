@@ -67,6 +67,7 @@ def _simulate_and_write(
     bag: Path | None = None,
 ) -> dict:
     from artmap.eval.report import rich_table
+    from artmap.io.output import writable_folder, writable_parent, writing
     from artmap.sim.output import write_setup
     from artmap.sim.profile import load_profile
     from artmap.sim.run import simulate
@@ -75,6 +76,9 @@ def _simulate_and_write(
     spec = load_world(world)
     prof = load_profile(profile)
     cfg = _config(config)
+    writable_folder(out)  # before minutes of simulation, not after them
+    if bag is not None:
+        writable_parent(bag)
     t0 = time.perf_counter()
     with _progress("{task.fields[fps]} frames/s") as progress:
         task = progress.add_task(f"{spec.name} seed {seed} ({prof.name})", total=None, fps="-")
@@ -91,20 +95,22 @@ def _simulate_and_write(
     if bag is not None:
         from artmap.io.recording import write_recording
 
-        write_recording(bag, recorded, overwrite=True)
+        with writing(bag):
+            write_recording(bag, recorded, overwrite=True)
         console.print(f"recording of {len(recorded)} frames written to {bag}")
     evs = {}
     single = len(sensors) == 1
     for s in sensors:
         folder = out if single else out / s
-        evs[s] = write_setup(folder, run, s, occupancy=True)
         import json
 
-        info = json.loads((folder / "run.json").read_text())
-        info["command"] = command
-        if bag is not None:
-            info["recording"] = str(bag)
-        atomic_write_text(folder / "run.json", json.dumps(info, indent=2) + "\n")
+        with writing(folder):
+            evs[s] = write_setup(folder, run, s, occupancy=True)
+            info = json.loads((folder / "run.json").read_text())
+            info["command"] = command
+            if bag is not None:
+                info["recording"] = str(bag)
+            atomic_write_text(folder / "run.json", json.dumps(info, indent=2) + "\n")
     console.print(rich_table(evs, f"{spec.name}, seed {seed}, profile {prof.name}"))
     console.print(
         f"{run.frames} frames, {run.path_length_m:.0f} m path, {time.perf_counter() - t0:.1f} s; "
@@ -191,18 +197,35 @@ def register(app: typer.Typer) -> None:
         json_: Annotated[
             bool, typer.Option("--json", help="Print the evaluation as JSON.")
         ] = False,
+        allow_frame_mismatch: Annotated[
+            bool,
+            typer.Option(
+                "--allow-frame-mismatch",
+                help="Compare even when the map's frame_id and the ground truth's differ.",
+            ),
+        ] = False,
     ) -> None:
         """Evaluate any artifacts map against any ground truth (the paper's protocol)."""
         import json
 
-        from artmap.eval.groundtruth import load_ground_truth
+        from artmap.eval.groundtruth import check_same_frame, load_ground_truth
         from artmap.eval.metrics import evaluate as run_eval
         from artmap.eval.report import rich_table, run_markdown, write_json
         from artmap.io.atomic import atomic_write_text
         from artmap.io.map_yaml import load_map
+        from artmap.io.output import writable_folder, writing
 
+        if out is not None:
+            writable_folder(out)
         m = load_map(artifacts)
         gt = load_ground_truth(ground_truth)
+        if allow_frame_mismatch and m.frame_id != gt.frame_id:
+            err_console.print(
+                f"[yellow]warning:[/] comparing a map in {m.frame_id!r} with ground truth in "
+                f"{gt.frame_id!r} (--allow-frame-mismatch)", markup=True, highlight=False,
+            )  # fmt: skip
+        elif not allow_frame_mismatch:
+            check_same_frame(m.frame_id, gt, map_source=str(artifacts), gt_source=str(ground_truth))
         ev = run_eval(list(m.artifacts), gt, metric=metric, name=str(artifacts))  # type: ignore[arg-type]
         if json_:
             sys.stdout.write(json.dumps(ev.to_dict(), indent=2) + "\n")
@@ -211,10 +234,10 @@ def register(app: typer.Typer) -> None:
         if out is not None:
             from artmap.eval.plots import map_png
 
-            out.mkdir(parents=True, exist_ok=True)
-            write_json(out / "evaluation.json", ev.to_dict())
-            atomic_write_text(out / "report.md", run_markdown(ev, str(artifacts)))
-            map_png(out / "map.png", gt, ev)
+            with writing(out):
+                write_json(out / "evaluation.json", ev.to_dict())
+                atomic_write_text(out / "report.md", run_markdown(ev, str(artifacts)))
+                map_png(out / "map.png", gt, ev)
 
     @app.command()
     def experiment(
@@ -251,6 +274,7 @@ def register(app: typer.Typer) -> None:
         from artmap.eval.plots import bar_chart_png
         from artmap.eval.report import PAPER, rich_table, summary_dict, write_json
         from artmap.io.atomic import atomic_write_text
+        from artmap.io.output import writable_folder, writing
         from artmap.sim.experiment import experiment_markdown, make_tasks, run_experiment
         from artmap.sim.output import write_run_files
         from artmap.sim.profile import load_profile
@@ -264,6 +288,7 @@ def register(app: typer.Typer) -> None:
             load_profile(p)
         cfg = _config(config)
         base = _config(baseline) if baseline is not None else None
+        writable_folder(out)  # before the runs (minutes to hours), not after them
         tasks = make_tasks(
             out, worlds=worlds, seeds=range(seeds), profiles=profiles, config=cfg,
             workers=workers, pictures=pictures, baseline=base,
@@ -288,30 +313,34 @@ def register(app: typer.Typer) -> None:
                     paper_of.get(prof),
                 )
             )
-        out.mkdir(parents=True, exist_ok=True)
-        write_json(
-            out / "summary.json",
-            {
-                "command": command,
-                "aggregates": {p: summary_dict(d) for p, d in res.aggregates.items()},
-                "by_world": {p: {w: summary_dict(d) for w, d in wd.items()} for p, wd in res.by_world.items()},
-                "runs": [
-                    {"run": r.task.label, "frames": r.frames, "seconds": round(r.seconds, 1),
-                     **{s: ev.to_dict(details=False) for s, ev in r.evaluations.items()}}
-                    for r in res.results
-                ],
-                "paper": PAPER,
-            },
-        )  # fmt: skip
-        atomic_write_text(out / "report.md", experiment_markdown(res, command))
-        bar_chart_png(
-            out / "found.png",
-            res.aggregates,
-            {p: paper_of[p] for p in res.aggregates if p in paper_of},
-        )
-        write_run_files(
-            out,
-            cfg,
-            {"command": command, "runs": len(tasks), "seconds": round(time.perf_counter() - t0, 1)},
-        )
+        with writing(out):
+            write_json(
+                out / "summary.json",
+                {
+                    "command": command,
+                    "aggregates": {p: summary_dict(d) for p, d in res.aggregates.items()},
+                    "by_world": {p: {w: summary_dict(d) for w, d in wd.items()} for p, wd in res.by_world.items()},
+                    "runs": [
+                        {"run": r.task.label, "frames": r.frames, "seconds": round(r.seconds, 1),
+                         **{s: ev.to_dict(details=False) for s, ev in r.evaluations.items()}}
+                        for r in res.results
+                    ],
+                    "paper": PAPER,
+                },
+            )  # fmt: skip
+            atomic_write_text(out / "report.md", experiment_markdown(res, command))
+            bar_chart_png(
+                out / "found.png",
+                res.aggregates,
+                {p: paper_of[p] for p in res.aggregates if p in paper_of},
+            )
+            write_run_files(
+                out,
+                cfg,
+                {
+                    "command": command,
+                    "runs": len(tasks),
+                    "seconds": round(time.perf_counter() - t0, 1),
+                },
+            )
         console.print(f"saved to {out} (report.md, summary.json, found.png, one folder per run)")

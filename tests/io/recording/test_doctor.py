@@ -188,6 +188,8 @@ def test_depth_in_the_wrong_unit(
     clean_median = clean.check("depth").details["median_m"]
     assert depth.details["median_m"] == pytest.approx(median * clean_median, rel=1e-3)
     assert depth.details["lidar_over_depth"] == pytest.approx(1.0 / median, rel=0.02)
+    if fault == "mm_as_m":  # 1000 x the clean 2.36 m, in "metres"
+        assert f"median {1000 * clean_median:.0f} m (x depth_scale 1)" in depth.message
     # the extrinsic check runs on the depth as it should be, and passes
     assert report.check("extrinsic").verdict == "ok"
     assert report.exit_code() == EXIT_FAILED
@@ -217,7 +219,7 @@ def test_lidar_lag(recording: Get) -> None:
     assert sync.details["median_s"] == pytest.approx(0.3, abs=1e-9)
     assert sync.details["fraction_within"] == 0.0
     assert "lidar - image: median +0.300 s" in sync.message and "tolerance 0.06 s" in sync.message
-    assert "set sync.lidar_tolerance_s to 0.3" in sync.message
+    assert "if the stamps are right, set sync.lidar_tolerance_s to 0.31;" in sync.message
     assert report.check("sync depth").verdict == "ok"
     skips = report.check("skips")  # mapped, silently without lidar: the doctor says so
     assert skips.verdict == "warn" and f"used without lidar ({N})" in skips.message

@@ -522,7 +522,8 @@ def _check_depth(ctx: _Context) -> Check:
     fill = valid.size / sum(m.size for m in metres)
     median = float(np.median(valid)) if valid.size else math.nan
     unit = "m" if is_float else f"m (x depth_scale {ctx.cfg.depth_scale:g})"
-    text = f"{encodings}, median {median:.3g} {unit}, fill {fill:.0%} ({len(samples)} images)"
+    shown = f"{median:.0f}" if median >= 100 else f"{median:.3g}"
+    text = f"{encodings}, median {shown} {unit}, fill {fill:.0%} ({len(samples)} images)"
     details: dict[str, Any] = {"encoding": encodings, "median_m": median, "fill": fill}
     factor, evidence = 1.0, ""
     pairs = _lidar_depth_pairs(ctx, 1.0)
@@ -544,9 +545,9 @@ def _check_depth(ctx: _Context) -> Check:
         ok = [f for f in cands if PLAUSIBLE_DEPTH_M[0] <= median * f <= PLAUSIBLE_DEPTH_M[1]]
         if ok:
             factor = min(ok, key=lambda f: abs(math.log(median * f / 2.0)))
-            evidence = f"{median:.3g} m is implausible for a depth camera"
+            evidence = f"{shown} m is implausible for a depth camera"
         else:
-            factor, evidence = math.nan, f"{median:.3g} m is implausible for a depth camera"
+            factor, evidence = math.nan, f"{shown} m is implausible for a depth camera"
     if fill < 0.3 and factor == 1.0:
         return Check("depth", "warn", text + f"; only {fill:.0%} of pixels have depth", details)
     if factor == 1.0:
@@ -751,7 +752,7 @@ def _offset_check(name: str, what: str, anchor: np.ndarray, other: np.ndarray, t
             f"(tolerance {tol_s:g} s); {frac:.0%} of images matched")  # fmt: skip
     if frac >= 0.9:
         return Check(name, "ok", text, details)
-    need = math.ceil(worst * 100 + 1e-9) / 100
+    need = math.ceil(round(worst + 0.005, 6) * 100) / 100  # the largest offset, a margin
     fix = (f"if the stamps are right, set sync.{key} to {need:g}; if the {what} is stamped "
            "late (a driver or clock offset), fix its stamps")  # fmt: skip
     verdict: Verdict = "fail" if frac < 0.5 else "warn"
