@@ -39,6 +39,16 @@ class EstimationError(ArtmapError):
     exit_code = 5
 
 
+class OutputError(ArtmapError):
+    """An output that cannot be written: a read-only or full disk, a path under a file or /proc.
+
+    The message names the path and the operating system's reason:
+    ``cannot write PATH: No space left on device``.
+    """
+
+    exit_code = 9
+
+
 class DependencyError(ArtmapError, ImportError):
     """An optional dependency (an ``artmap[extra]``) is not installed."""
 
@@ -61,7 +71,9 @@ def require(module: str, extra: str) -> object:
     try:
         return importlib.import_module(module)
     except ImportError as exc:
-        hint = f"pip install 'artmap[{extra}]' (from a source checkout: pip install -e '.[{extra}]')"
+        hint = (
+            f"pip install 'artmap[{extra}]' (from a source checkout: pip install -e '.[{extra}]')"
+        )
         top = module.split(".")[0]
         missing = isinstance(exc, ModuleNotFoundError) and (exc.name or "").split(".")[0] == top
         if missing:

@@ -82,13 +82,16 @@ def _load(
 def write_run_files(out: Path, cfg: ArtmapConfig, info: dict) -> None:
     """Store the effective config and the artmap version beside a run's outputs."""
     from artmap.io.atomic import atomic_write_text
+    from artmap.io.output import writing
 
-    atomic_write_text(
-        out / "config.yaml", f"# effective config, artmap {__version__}\n" + dump_config(cfg)
-    )
-    atomic_write_text(
-        out / "run.json", json.dumps({"artmap_version": __version__, **info}, indent=2) + "\n"
-    )
+    with writing(out / "config.yaml"):
+        atomic_write_text(
+            out / "config.yaml", f"# effective config, artmap {__version__}\n" + dump_config(cfg)
+        )
+    with writing(out / "run.json"):
+        atomic_write_text(
+            out / "run.json", json.dumps({"artmap_version": __version__, **info}, indent=2) + "\n"
+        )
 
 
 # ----------------------------------------------------------------------------- example
@@ -112,10 +115,12 @@ def example(
     and prints each object's localization error.
     """
     from artmap.io.atomic import atomic_write_text
+    from artmap.io.output import writable_folder, writing
     from artmap.mapper import Mapper
     from artmap.sim.synthetic import example_path, example_scene
 
     cfg = _load(config, sensors, {"manager": {"stabilizer": "inline"}})
+    writable_folder(out)  # before the work, not after it
     scene = example_scene(seed=seed)
     mapper = Mapper(cfg)
     t0 = time.perf_counter()
@@ -129,8 +134,8 @@ def example(
             t_map += time.perf_counter() - t
             progress.update(task, advance=1, artifacts=len(mapper.stable_artifacts()))
     artifacts = mapper.finalize()
-    out.mkdir(parents=True, exist_ok=True)
-    map_path = mapper.save(out / "artifacts.yaml")
+    with writing(out / "artifacts.yaml"):
+        map_path = mapper.save(out / "artifacts.yaml")
     gt = [
         {
             "id": b.instance_id,
@@ -140,10 +145,11 @@ def example(
         }
         for b in scene.objects
     ]
-    atomic_write_text(
-        out / "ground_truth.yaml",
-        yaml.safe_dump({"frame_id": "map", "objects": gt}, sort_keys=False),
-    )
+    with writing(out / "ground_truth.yaml"):
+        atomic_write_text(
+            out / "ground_truth.yaml",
+            yaml.safe_dump({"frame_id": "map", "objects": gt}, sort_keys=False),
+        )
     write_run_files(
         out,
         cfg,
@@ -238,7 +244,9 @@ def merge(
     from artmap.core.artifact_map import merge_maps
     from artmap.errors import MapFormatError
     from artmap.io.map_yaml import load_map, save_map
+    from artmap.io.output import writable_parent, writing
 
+    writable_parent(out or base)
     try:
         merged, report = merge_maps(
             load_map(base), load_map(update), distance_factor=distance_factor
@@ -247,7 +255,8 @@ def merge(
         if isinstance(exc, ArtmapError):
             raise
         raise MapFormatError(str(exc)) from None
-    target = save_map(merged, out or base, backup=out is None)
+    with writing(out or base):
+        target = save_map(merged, out or base, backup=out is None)
     console.print(
         f"{len(report.fused)} fused, {len(report.added)} added, {len(report.suppressed)} "
         f"suppressed by tombstones -> {len(merged.artifacts)} artifacts in {target}"
@@ -353,8 +362,10 @@ def main(argv: list[str] | None = None) -> int:
     """Console-script entry point: run the app, turning known errors into one line.
 
     Exit codes: 0 success; 2 usage error or bad input; the ``exit_code`` of the
-    :class:`~artmap.errors.ArtmapError` subclass otherwise (README, "Errors");
-    130 interrupted.
+    :class:`~artmap.errors.ArtmapError` subclass otherwise (README, "Errors"): 3
+    config, 4 map file, 5 estimation, 6 dependency, 7 perception / recording /
+    simulation, 8 evaluation, 9 an output that cannot be written (or another I/O
+    error); 130 interrupted.
     """
     try:
         rv = app(args=argv, prog_name="artmap", standalone_mode=False)
@@ -369,6 +380,13 @@ def main(argv: list[str] | None = None) -> int:
         return ABORT_EXIT_CODE
     except _USAGE_ERRORS as exc:
         return _usage_error(exc)
+    except OSError as exc:  # the environment (a disk, a device), not a bug: one line too
+        from artmap.errors import OutputError
+
+        logging.getLogger("artmap").debug("I/O error", exc_info=True)  # the traceback with -v
+        where = f" on {exc.filename}" if exc.filename else ""
+        _error_line(f"I/O error{where}: {exc.strerror or exc}")
+        return OutputError.exit_code
     # non-standalone click returns a ``typer.Exit``'s code instead of raising it
     return rv if isinstance(rv, int) and not isinstance(rv, bool) else 0
 

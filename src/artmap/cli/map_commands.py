@@ -173,8 +173,8 @@ def register(app: typer.Typer, console: Console) -> None:
         --segmenter instance-ids for simulated recordings that carry instance-id images.
         """
         from artmap.cli.main import _load, write_run_files
-        from artmap.io.recording import map_recording, open_recording
         from artmap.io.output import writable_folder
+        from artmap.io.recording import map_recording, open_recording
         from artmap.io.recording.mapping import describe_topics
         from artmap.mapper import Mapper
 

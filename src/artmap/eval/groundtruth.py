@@ -187,6 +187,23 @@ def load_ground_truth(path: str | Path) -> GroundTruth:
     return ground_truth_from_dict(read_yaml_file(path, EvaluationError, "ground truth"), str(path))
 
 
+def check_same_frame(
+    map_frame: str, gt: GroundTruth, *, map_source: str = "the map", gt_source: str = "it"
+) -> None:
+    """Refuse to compare positions given in two different frames.
+
+    Raises:
+        EvaluationError: naming both frames (``odom`` vs ``map`` would compare
+            positions that differ by the odometry drift and the start pose).
+    """
+    if map_frame != gt.frame_id:
+        raise EvaluationError(
+            f"{map_source} is in frame {map_frame!r} but the ground truth {gt_source} is in "
+            f"{gt.frame_id!r}: positions in different frames are not comparable (transform "
+            "one into the other's frame, or pass --allow-frame-mismatch if they coincide)"
+        )
+
+
 def save_ground_truth(gt: GroundTruth, path: str | Path) -> Path:
     """Write a ground-truth file atomically."""
     text = "# artmap ground truth; schema: docs/evaluation.md\n" + yaml.safe_dump(
