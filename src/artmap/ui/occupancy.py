@@ -17,7 +17,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from artmap.errors import MapFormatError, require
 
@@ -56,14 +55,11 @@ def _number(data: dict, key: str, source: str, default: float | None = None) -> 
 
 def load_occupancy(path: str | Path) -> OccupancyGrid:
     """Read a map_server YAML and its image; raises :class:`OccupancyMapError` naming the problem."""
+    from artmap.io.yamlfile import read_yaml_file
+
     p = Path(path).expanduser()
     source = str(p)
-    try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise OccupancyMapError(f"cannot read occupancy map {p}: {exc.strerror or exc}") from None
-    except yaml.YAMLError as exc:
-        raise OccupancyMapError(f"{source}: not valid YAML: {exc}") from None
+    data = read_yaml_file(p, OccupancyMapError, "occupancy map")
     if not isinstance(data, dict):
         raise OccupancyMapError(f"{source}: expected a map_server YAML mapping")
     image = data.get("image")
