@@ -71,14 +71,20 @@ def _write_occupancy(recording: Path, out: Path, map_frame: str) -> tuple[str, P
     import logging
 
     from artmap.io.occupancy_map import save_occupancy
+    from artmap.io.recording import RecordingError
     from artmap.io.recording.occupancy import occupancy_from_recording
 
-    found = occupancy_from_recording(recording)
+    log = logging.getLogger("artmap.map")
+    try:
+        found = occupancy_from_recording(recording)
+    except RecordingError as exc:  # the map is written already: a bad /map only costs the grid
+        log.warning("occupancy map not written: %s", exc)
+        return None
     if found is None:
         return None
     topic, grid = found
     if grid.frame_id != map_frame:
-        logging.getLogger("artmap.map").warning(
+        log.warning(
             "%s is in frame %r, the artifacts in %r: the UI draws them over each other as if "
             "the frames were the same", topic, grid.frame_id, map_frame,
         )  # fmt: skip

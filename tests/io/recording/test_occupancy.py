@@ -154,3 +154,16 @@ def test_map_command_without_a_map_prints_the_plain_ui_command(
     lines = capsys.readouterr().out.splitlines()
     assert f"artmap ui {out}/artifacts.yaml" in lines
     assert not (out / "occupancy.yaml").exists()
+
+
+def test_a_broken_map_costs_only_the_grid(
+    ros1_bag: Path, tmp_path: Path, caplog: pytest.LogCaptureFixture, map_command: None
+) -> None:
+    values = grid_values([0] * 5, 2, 3)  # 5 cells for a 2 x 3 grid
+    bag = with_map(ros1_bag, tmp_path / "bad_map.bag", values)
+    out = tmp_path / "out"
+    rc = cli.main(["map", str(bag), "-o", str(out), "--segmenter", "instance-ids",
+                   "--max-frames", "2", "--no-markers"])  # fmt: skip
+    assert rc == 0 and (out / "artifacts.yaml").is_file()
+    assert not (out / "occupancy.yaml").exists()
+    assert "occupancy map not written: OccupancyGrid: 5 cells for a 2 x 3 grid" in caplog.text
