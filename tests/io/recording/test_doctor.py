@@ -66,8 +66,12 @@ def write_rig(path: Path, rendered: tuple, fault: str | None = None) -> Path:
     T_base_lidar = rig.T_base_lidar @ (_yaw(3.0) if fault == "extrinsic" else np.eye(4))
     with RecordingWriter(path) as w:
         statics = [_tf("base_link", "lidar", T0, T_base_lidar)]
+        T_base_camera = rig.T_base_camera
+        if fault == "body_frame":  # the camera's body frame (x forward, z up) given as optical
+            T_base_camera = np.eye(4)
+            T_base_camera[:3, 3] = rig.T_base_camera[:3, 3]
         if fault != "missing_tf":
-            statics.append(_tf("base_link", "camera_color_optical_frame", T0, rig.T_base_camera))
+            statics.append(_tf("base_link", "camera_color_optical_frame", T0, T_base_camera))
         w.write("/tf_static", "tf2_msgs/msg/TFMessage", T0, {"transforms": statics})
         for r in frames:
             f, t = r.frame, r.frame.stamp
@@ -246,6 +250,21 @@ def test_y_down_map(recording: Get) -> None:
     # R_YDOWN takes the camera's down (0, 0, -1) in the z-up map to (0, 1, 0)
     assert up.details["camera_down_in_map"] == pytest.approx([0.0, 1.0, 0.0], abs=1e-9)
     assert up.details["tilt_deg"] == pytest.approx(90.0)
+
+
+def test_body_frame_as_camera_frame(recording: Get) -> None:
+    up = diagnose_recording(recording("body_frame")).check("up axis")
+    assert up.verdict == "fail"
+    assert "camera_color_optical_frame's z axis points up in map: it looks like a body frame" in (
+        up.message
+    )
+
+
+def test_unreadable_recording_is_one_error_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    assert _cli([str(tmp_path / "missing.bag")]) == 7  # RecordingError's exit code
+    assert "no such file or folder" in capsys.readouterr().err
 
 
 def test_no_camera_info(recording: Get) -> None:
