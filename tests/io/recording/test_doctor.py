@@ -78,6 +78,10 @@ def write_rig(path: Path, rendered: tuple, fault: str | None = None) -> Path:
             T_map_base = R_YDOWN @ f.T_map_base if fault == "y_down" else f.T_map_base
             w.write("/tf", "tf2_msgs/msg/TFMessage", t,
                     {"transforms": [_tf("map", "base_link", t, T_map_base)]})  # fmt: skip
+            if fault == "bad_tf" and t == T0:  # a zero quaternion: not a rotation
+                bad = _tf("map", "base_link", t + 1, T_map_base)
+                bad["transform"]["rotation"] = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 0.0}
+                w.write("/tf", "tf2_msgs/msg/TFMessage", t + 1, {"transforms": [bad]})
             cam = header(t, "camera_color_optical_frame")
             info = {"header": cam, **intrinsics_to_camera_info_fields(f.intrinsics)}
             if fault == "info_size":  # a CameraInfo of the half-size stream
@@ -289,6 +293,14 @@ def test_no_camera_info(recording: Get) -> None:
 def test_camera_info_problems(recording: Get, fault: str, verdict: str, says: str) -> None:
     info = diagnose_recording(recording(fault)).check("camera info")
     assert info.verdict == verdict and says in info.message, info.message
+
+
+def test_invalid_tf_message(recording: Get) -> None:
+    report = diagnose_recording(recording("bad_tf"))
+    tf = report.check("tf camera")
+    assert tf.verdict == "warn" and "1 invalid TF messages (NaN, zero quaternion)" in tf.message
+    assert report.notes == {"invalid TF message dropped": 1}  # what artmap map counts
+    assert "partial: invalid TF message dropped (1)" in report.check("skips").message
 
 
 def test_strict_exit_on_warnings(recording: Get) -> None:

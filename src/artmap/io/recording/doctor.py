@@ -202,7 +202,7 @@ class _TapReader:
 
 
 class _ProbeMapper(Mapper):
-    """A mapper that maps nothing: it keeps the camera poses and a sample of the frames."""
+    """A mapper that maps nothing: it counts what the frames lack and keeps a sample of them."""
 
     def __init__(self, config: ArtmapConfig, frame_id: str, every: int, keep: int) -> None:
         super().__init__(config, frame_id=frame_id)
@@ -271,7 +271,7 @@ def diagnose_recording(
                 topics, cfg.topics, want_ids=instance_ids, source=f"recording {path}"
             )
         except RecordingError as exc:
-            checks.append(Check("topics", "fail", str(exc).split(";")[0].strip()))
+            checks.append(Check("topics", "fail", _first_line(exc)))
             rows = _topic_rows(topics, {}, None)
             return DoctorReport(str(path), reader.format, rows, tuple(checks), 0, 0, {}, {})
         anchor = resolved.instance_ids if instance_ids else resolved.rgb
@@ -280,7 +280,8 @@ def diagnose_recording(
         if max_frames is not None:
             n_anchor = min(n_anchor, max_frames)
         every = max(1, math.ceil(n_anchor / max(sample_frames, 1)))
-        watch = _Watch(cfg, resolved.depth, every)
+        n_depth = topics[resolved.depth].count if resolved.depth else 0
+        watch = _Watch(cfg, resolved.depth, math.ceil(n_depth / max(sample_frames, 1)))
         tap = _TapReader(reader, watch)
         probe = _ProbeMapper(acfg, cfg.frames.map, every, sample_frames)
         seg = _NoDetectionsFromIds() if instance_ids else _NoDetections()
@@ -300,7 +301,7 @@ def diagnose_recording(
                 )  # fmt: skip
                 progress = result.progress
             except RecordingError as exc:
-                run_error = str(exc).split(";")[0].strip()
+                run_error = _first_line(exc)
                 log.info("artmap map would stop: %s", exc)
                 if not watch.log_times:  # it stopped before reading: read for the statistics
                     _read_all(tap, resolved, cfg, topics, anchor, max_frames)
@@ -326,6 +327,11 @@ def diagnose_recording(
         skipped=dict(progress.skipped),
         notes=dict(progress.notes),
     )
+
+
+def _first_line(exc: Exception) -> str:
+    """An error's message without the topic listing ``artmap map`` appends."""
+    return str(exc).split("; it holds:")[0].splitlines()[0].strip()
 
 
 def _read_all(
@@ -690,6 +696,10 @@ def _anchor_sample(ctx: _Context, most: int = 400) -> np.ndarray:
 def _check_tf(ctx: _Context) -> list[Check]:
     a = _anchor_sample(ctx)
     cam, _ = _check_tf_pair(ctx, "tf camera", ctx.cfg.frames.map, ctx.camera_frame, a)
+    if ctx.watch.bad_tf:
+        bad = f"; {ctx.watch.bad_tf} invalid TF messages (NaN, zero quaternion) are dropped"
+        cam = Check(cam.name, "warn" if cam.verdict == "ok" else cam.verdict, cam.message + bad,
+                    cam.details | {"invalid_tf_messages": ctx.watch.bad_tf})  # fmt: skip
     out = [cam]
     if ctx.topics.lidar:
         lid, _ = _check_tf_pair(ctx, "tf lidar", ctx.camera_frame, ctx.lidar_frame, a)
