@@ -91,6 +91,8 @@ def _simulate_and_write(
         run = simulate(
             spec, prof, seed=seed, setups=sensors, config=cfg, nthreads=threads, on_frame=on_frame,
             on_frame_data=(lambda f, d: recorded.append((f, d))) if bag is not None else None,
+            checkpoints={s: (out if len(sensors) == 1 else out / s) / "artifacts.yaml"
+                         for s in sensors},
         )  # fmt: skip
     if bag is not None:
         from artmap.io.recording import write_recording

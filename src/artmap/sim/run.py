@@ -18,6 +18,7 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -94,6 +95,9 @@ def simulate(
     on_frame: Callable[[int, int], None] | None = None,
     variants: dict[str, ArtmapConfig] | None = None,
     on_frame_data: Callable[[Frame, list[Detection]], None] | None = None,
+    checkpoints: dict[str, str | Path] | None = None,
+    checkpoint_every_s: float = 10.0,
+    checkpoint_every_frames: int | None = 100,
 ) -> RunResult:
     """Run the simulation and the mappers.
 
@@ -110,6 +114,10 @@ def simulate(
             their results appear in ``RunResult.setups`` under the name.
         on_frame_data: called with each frame and its detections exactly as the mappers
             got them (e.g. to export the run as a recording).
+        checkpoints: setup (or variant) name -> map file: that mapper's stable map is
+            checkpointed there every ``checkpoint_every_s`` seconds or
+            ``checkpoint_every_frames`` frames, so a killed run keeps its map (a failed
+            checkpoint is a warning, see :meth:`artmap.mapper.Mapper.checkpoint`).
     """
     from artmap.mapper import Mapper
 
@@ -199,6 +207,8 @@ def simulate(
             c = time.perf_counter()
             mapper.process(frame, detections, on_error="skip")
             map_time[s] += time.perf_counter() - c
+        for name, path in (checkpoints or {}).items():
+            mappers[name].checkpoint(path, checkpoint_every_s, checkpoint_every_frames)
         if on_frame_data is not None:
             on_frame_data(frame, detections)
         if on_frame is not None:

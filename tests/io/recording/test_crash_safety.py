@@ -5,10 +5,8 @@ from __future__ import annotations
 import dataclasses
 import logging
 import os
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -23,6 +21,7 @@ from artmap.io.recording import (
     write_recording,
 )
 from artmap.io.recording.writer import remove_stale_partials
+from tests._kill import artmap_process, kill_9_when
 
 from .conftest import inline_mapper
 
@@ -127,12 +126,8 @@ def long_recording(rendered: list, tmp_path_factory: pytest.TempPathFactory) -> 
 
 
 def _artmap_map(recording: Path, out: Path, *extra: str) -> subprocess.Popen:
-    code = "import sys; from artmap.cli.main import main; sys.argv[0] = 'artmap'; main()"
-    return subprocess.Popen(
-        [sys.executable, "-c", code, "map", str(recording), "-o", str(out),
-         "--segmenter", "instance-ids", *extra],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-    )  # fmt: skip
+    return artmap_process("map", str(recording), "-o", str(out), "--segmenter", "instance-ids",
+                          *extra)  # fmt: skip
 
 
 def _checkpointed_artifacts(path: Path) -> int:
@@ -147,19 +142,7 @@ def test_kill_9_keeps_the_checkpoint_and_leaves_nothing_behind(
 ) -> None:
     out = tmp_path / "out"
     proc = _artmap_map(long_recording, out, "--checkpoint-frames", "4")
-    try:
-        deadline = time.monotonic() + 120  # a safety net for a hung run, not a speed goal
-        while _checkpointed_artifacts(out / "artifacts.yaml") == 0:
-            assert proc.poll() is None, "the run ended before a checkpoint with artifacts"
-            assert time.monotonic() < deadline
-            time.sleep(0.05)
-        assert proc.poll() is None, "the run ended before the kill"
-        proc.send_signal(signal.SIGKILL)
-        assert proc.wait() == -signal.SIGKILL
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+    kill_9_when(proc, lambda: _checkpointed_artifacts(out / "artifacts.yaml") > 0)
     killed = load_map(out / "artifacts.yaml")
     assert len(killed.artifacts) > 0
     leftovers = list(out.glob(".artmap-*"))
