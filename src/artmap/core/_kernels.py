@@ -425,18 +425,6 @@ def exact_bin(z: float, k: float, g: float, inv_w: float) -> int:
 
 
 @njit(cache=True, nogil=True)
-def _lut_bin(
-    z: float, lut: np.ndarray, lut_inv_step: float, n_bins: int, k: float, g: float, inv_w: float
-) -> int:
-    """Bin of depth ``z`` through the LUT (exact where ambiguous or outside it), clamped to ``[0, n_bins)``."""
-    t = z * lut_inv_step
-    b = lut[np.int64(t)] if 0.0 <= t < lut.shape[0] else -1
-    if b < 0:
-        b = exact_bin(z, k, g, inv_w)
-    return min(max(b, 0), n_bins - 1)
-
-
-@njit(cache=True, nogil=True)
 def cluster_range(
     hist: np.ndarray, valley_fraction: float, max_gap_bins: int, dominance: float
 ) -> tuple[int, int]:
@@ -644,8 +632,13 @@ def camera_cloud_stats(
                 pix[nv] = (np.int64(row) << 32) | np.int64(i - row_start)
                 nv += 1
                 if cluster:  # bin through the LUT, exact where ambiguous; clamped
-                    b = _lut_bin(np.float64(z), lut, lut_inv_step, n_bins, bin_k, bin_g, bin_inv_w)
-                    hist[b] += 1
+                    # (z <= z_max and the LUT spans [0, z_max] in <= 2^20 steps: q fits)
+                    zf = np.float64(z)
+                    q = np.int64(zf * lut_inv_step) if zf >= 0.0 else -1
+                    b = lut[q] if 0 <= q < lut.shape[0] else -1
+                    if b < 0:
+                        b = exact_bin(zf, bin_k, bin_g, bin_inv_w)
+                    hist[min(max(b, 0), n_bins - 1)] += 1
         i += 1
     out[0] = nv
     if nv < min_points or nv == 0:
@@ -666,7 +659,11 @@ def camera_cloud_stats(
         c = p & 0xFFFFFFFF
         zf = np.float64(depth[r * width + c])
         if cluster:  # the same bin as in pass 1
-            b = _lut_bin(zf, lut, lut_inv_step, n_bins, bin_k, bin_g, bin_inv_w)
+            q = np.int64(zf * lut_inv_step) if zf >= 0.0 else -1
+            b = lut[q] if 0 <= q < lut.shape[0] else -1
+            if b < 0:
+                b = exact_bin(zf, bin_k, bin_g, bin_inv_w)
+            b = min(max(b, 0), n_bins - 1)
             if b < lo or b > hi:
                 continue
         x = (np.float64(c) - cx) * zf / fx
