@@ -303,6 +303,18 @@ def test_invalid_tf_message(recording: Get) -> None:
     assert "partial: invalid TF message dropped (1)" in report.check("skips").message
 
 
+def test_corrupt_chunk(recording: Get, clean: DoctorReport, tmp_path: Path) -> None:
+    assert clean.check("integrity").details["corrupt"] == 0
+    data = bytearray(recording().read_bytes())
+    mid = len(data) // 2
+    data[mid : mid + 4096] = bytes(4096)  # zeros over a chunk's compressed payload
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    check = diagnose_recording(bad).check("integrity")
+    assert check.verdict == "warn" and check.details["corrupt"] == 1, check.message
+    assert f"1 of {check.details['chunks']} chunks corrupt" in check.message
+
+
 def test_strict_exit_on_warnings(recording: Get) -> None:
     report = diagnose_recording(recording("distortion"))
     assert report.verdict == "warn"

@@ -197,6 +197,11 @@ class _TapReader:
             self.watch.see(rm)
             yield rm
 
+    @property
+    def chunk_report(self) -> Any:
+        """The wrapped reader's chunk checks (None where it makes none)."""
+        return getattr(self.inner, "chunk_report", None)
+
     def close(self) -> None:
         """Nothing: :func:`diagnose_recording` closes the reader it opened."""
 
@@ -309,6 +314,7 @@ def diagnose_recording(
         reader.close()
 
     checks.append(_check_topics(resolved, topics, anchor, acfg.sensors))
+    checks.append(_check_integrity(path, tap.chunk_report))
     ctx = _Context(cfg, resolved, anchor, watch, probe, instance_ids, acfg.sensors)
     checks.append(_check_camera_info(ctx, run_error))
     checks.extend(_check_depth_and_extrinsic(ctx))
@@ -433,6 +439,18 @@ def _check_topics(
     if missing_tf:
         text += f" (no {', '.join(missing_tf)})"
     return Check("topics", "ok", text, details)
+
+
+def _check_integrity(path: str | Path, report: Any) -> Check:
+    if report is None:
+        return Check("integrity", "ok", "this format's chunks are not checked")
+    details = {"chunks": report.chunks, "corrupt": report.corrupt,
+               "messages_lost": report.messages_lost, "without_crc": report.without_crc}  # fmt: skip
+    if report.corrupt:
+        return Check("integrity", "warn", report.summary(path) + " (artmap map --strict stops)",
+                     details)  # fmt: skip
+    unchecked = f", {report.without_crc} without a CRC" if report.without_crc else ""
+    return Check("integrity", "ok", f"{report.chunks} chunks, none corrupt{unchecked}", details)
 
 
 def _check_camera_info(ctx: _Context, run_error: str | None) -> Check:
