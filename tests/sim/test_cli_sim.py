@@ -140,6 +140,9 @@ def test_simulate_bag_round_trip(app, tmp_path: Path, tiny_world_file, small_pro
         ],
     )
     assert res.exit_code == 0, res.output
+    # the export carries the world's floor plan on /map: `artmap map` writes it back unchanged
+    assert (mapped / "occupancy.pgm").read_bytes() == (out / "occupancy.pgm").read_bytes()
+    assert (mapped / "occupancy.yaml").read_text() == (out / "occupancy.yaml").read_text()
     direct = load_map(out / "artifacts.yaml").artifacts
     again = load_map(mapped / "artifacts.yaml").artifacts
     assert len(direct) >= 3

@@ -96,9 +96,10 @@ def _simulate_and_write(
         )  # fmt: skip
     if bag is not None:
         from artmap.io.recording import write_recording
+        from artmap.sim.floorplan import world_occupancy
 
         with writing(bag):
-            write_recording(bag, recorded, overwrite=True)
+            write_recording(bag, recorded, overwrite=True, occupancy=world_occupancy(spec))
         console.print(f"recording of {len(recorded)} frames written to {bag}")
     evs = {}
     single = len(sensors) == 1

@@ -10,10 +10,12 @@ import pytest
 import yaml
 
 from artmap.cli import main as cli
+from artmap.core.occupancy import OccupancyMap
 from artmap.io.recording.occupancy import (
     OCCUPANCY_GRID,
     find_map_topic,
     grid_from_message,
+    grid_message_values,
     occupancy_from_recording,
 )
 from artmap.io.recording.readers import TopicInfo
@@ -98,7 +100,7 @@ def map_command() -> None:
 
 
 def with_map(src: Path, dst: Path, grid: dict) -> Path:
-    """A copy of the ROS 1 bag ``src`` with ``grid`` on /map (rosbags cannot append)."""
+    """A copy of the ROS 1 bag ``src`` with ``grid`` (any values, even invalid) on /map."""
     from rosbags.rosbag1 import Reader, Writer
 
     ts = ros1_types()
@@ -123,25 +125,38 @@ def with_map(src: Path, dst: Path, grid: dict) -> Path:
 
 
 def test_map_command_writes_the_occupancy_map_and_prints_the_ui_command(
-    ros1_bag: Path, tmp_path: Path, capsys: pytest.CaptureFixture, map_command: None
+    rendered: list, tmp_path: Path, capsys: pytest.CaptureFixture, map_command: None
 ) -> None:
+    from artmap.io.recording import write_recording
     from artmap.ui.occupancy import load_occupancy
 
-    # 4 x 3 cells: a wall along the top row, the rest free
-    data = [0] * 8 + [100] * 4
-    bag = with_map(ros1_bag, tmp_path / "with_map.bag", grid_values(data, 4, 3, origin=(-1, -2)))
+    # 4 x 3 cells, turned 90 deg: a wall along the last row (highest y), the rest free
+    cells = np.array([[0] * 4, [0] * 4, [100] * 4], dtype=np.int8)
+    grid = OccupancyMap(cells, 0.05, (-1.0, -2.0, math.pi / 2))
+    bag = write_recording(tmp_path / "with_map.bag", rendered[:3], occupancy=grid)
     out = tmp_path / "out"
     rc = cli.main(["map", str(bag), "-o", str(out), "--segmenter", "instance-ids",
                    "--max-frames", "3", "--no-markers"])  # fmt: skip
     assert rc == 0
-    printed = capsys.readouterr().out
-    assert f"artmap ui {out}/artifacts.yaml --map {out}/occupancy.yaml" in printed
+    lines = capsys.readouterr().out.splitlines()
+    assert f"artmap ui {out}/artifacts.yaml --map {out}/occupancy.yaml" in lines
     meta = yaml.safe_load((out / "occupancy.yaml").read_text())
-    assert meta["origin"] == [-1.0, -2.0, 0.0] and meta["resolution"] == 0.05
+    assert meta["origin"] == [-1.0, -2.0, pytest.approx(math.pi / 2, abs=1e-9)]
+    assert meta["resolution"] == 0.05 and meta["image"] == "occupancy.pgm"
     loaded = load_occupancy(out / "occupancy.yaml")
     assert (loaded.width, loaded.height) == (4, 3)
     with Image.open(out / "occupancy.pgm") as im:
         assert np.asarray(im).tolist() == [[0] * 4, [254] * 4, [254] * 4]
+
+
+def test_grid_survives_the_message_round_trip() -> None:
+    cells = np.array([[-1, 0, 100], [37, 0, 0]], dtype=np.int8)
+    grid = OccupancyMap(cells, 0.1, (0.5, -0.25, -0.3), "odom")
+    msg = MessageBuilder(ros1_types()).build(OCCUPANCY_GRID, grid_message_values(grid, 7))
+    back = grid_from_message(msg)
+    assert back.cells.tolist() == cells.tolist() and back.frame_id == "odom"
+    assert back.resolution == 0.1
+    assert back.origin == pytest.approx((0.5, -0.25, -0.3), abs=1e-12)
 
 
 def test_map_command_without_a_map_prints_the_plain_ui_command(

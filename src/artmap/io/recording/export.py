@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from artmap.core.geometry import invert_transform
+from artmap.core.occupancy import OccupancyMap
 from artmap.core.types import Detection, Frame
 from artmap.io.recording.messages import (
     array_to_image_fields,
@@ -24,6 +25,7 @@ from artmap.io.recording.messages import (
     matrix_to_quaternion,
     xyz_to_pointcloud2_fields,
 )
+from artmap.io.recording.occupancy import OCCUPANCY_GRID, grid_message_values
 from artmap.io.recording.writer import RecordingWriter, header
 
 
@@ -41,6 +43,7 @@ class ExportTopics:
     base_frame: str = "base_link"
     camera_frame: str = "camera_color_optical_frame"
     lidar_frame: str = "lidar"
+    map: str = "/map"
 
 
 def _transform_values(parent: str, child: str, stamp: int, T: np.ndarray) -> dict[str, Any]:
@@ -86,6 +89,7 @@ def write_recording(
     score: float = 0.9,
     overwrite: bool = False,
     write_rgb: bool = True,
+    occupancy: OccupancyMap | None = None,
 ) -> Path:
     """Write frames with their ground-truth instance ids as a ROS recording.
 
@@ -106,6 +110,7 @@ def write_recording(
     image, ``/tf`` ``map -> base_link`` (or ``map -> camera`` for frames without
     a base pose), ``/tf_static`` ``base_link -> camera``, ``base_link -> lidar``.
     Sensor-to-base transforms that change between frames go on ``/tf`` instead.
+    With ``occupancy``, one latched ``nav_msgs/OccupancyGrid`` on ``/map`` (the floor plan).
 
     Returns:
         The path written.
@@ -154,6 +159,9 @@ def write_recording(
             if statics:
                 w.write("/tf_static", "tf2_msgs/msg/TFMessage", t_first,
                         {"transforms": statics}, latching=True)  # fmt: skip
+        if occupancy is not None:
+            w.write(names.map, OCCUPANCY_GRID, t_first,
+                    grid_message_values(occupancy, t_first), latching=True)  # fmt: skip
         for frame, dets, inst in pairs:
             t = frame.stamp
             parent, T_pc, T_pl = mount(frame)

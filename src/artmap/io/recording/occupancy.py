@@ -19,6 +19,7 @@ from artmap.core.occupancy import OCCUPIED, UNKNOWN, OccupancyMap
 from artmap.errors import InputError
 from artmap.io.recording.errors import RecordingError
 from artmap.io.recording.readers import RecordingReader, TopicInfo, open_recording
+from artmap.io.recording.writer import header, time_fields
 
 log = logging.getLogger(__name__)
 
@@ -66,6 +67,22 @@ def grid_from_message(msg: Any) -> OccupancyMap:
         return OccupancyMap(cells, _float32(info.resolution), origin, frame_id)
     except InputError as exc:
         raise RecordingError(f"OccupancyGrid: {exc}") from None
+
+
+def grid_message_values(grid: OccupancyMap, stamp: int) -> dict[str, Any]:
+    """``grid`` as the plain values of a ``nav_msgs/OccupancyGrid`` (for a recording writer)."""
+    x, y, yaw = grid.origin
+    return {
+        "header": header(stamp, grid.frame_id),
+        "info": {
+            "map_load_time": time_fields(stamp),
+            "resolution": grid.resolution, "width": grid.width, "height": grid.height,
+            "origin": {"position": {"x": x, "y": y, "z": 0.0},
+                       "orientation": {"x": 0.0, "y": 0.0, "z": math.sin(yaw / 2),
+                                       "w": math.cos(yaw / 2)}},
+        },
+        "data": grid.cells.reshape(-1),
+    }  # fmt: skip
 
 
 def latest_grid(reader: RecordingReader, topic: str) -> OccupancyMap | None:
