@@ -1,0 +1,178 @@
+"""Memory over a long steady-state run: does the mapper stay flat?
+
+A robot loops through the example room (``artmap example``'s analytic scene,
+eight objects) for many frames: the same objects are seen again and again, so
+at steady state the map does not grow and neither should memory. Frames are
+rendered once (one loop of ``--loop`` poses, small camera and lidar so the run
+is fast) and replayed with increasing stamps through the full
+:class:`artmap.mapper.Mapper` (inline stabilizer, as ``artmap map``).
+
+Printed per block of ``--every`` frames: RSS [MiB], the tracemalloc total
+[MiB] (Python allocations only, the figure that shows a leak plainly) and the
+growth per 1k frames; at the end the growth per 1k frames after warm-up and
+per minute at 15 frames/s, and the top tracemalloc growth sites.
+
+``--stamps-cap 0`` turns off the cap on the co-visibility stamps kept per
+artifact (``artmap.core.manager.COVISIBILITY_STAMPS``), i.e. the behaviour
+before the cap, for a before/after comparison.
+
+``--ui``: instead, the UI server's RSS before and after one 200 MiB request
+body, with the default 1 MiB body limit and with the limit off
+(``--ui-limit 0``).
+
+Run: ``python benchmarks/bench_memory.py`` (``--frames 20000``;
+``--quick`` for a smoke run; ``--ui [--ui-limit 0]``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import gc
+import os
+import sys
+import time
+import tracemalloc
+
+import numpy as np
+
+import artmap.core.manager as manager_module
+from artmap.config import config_from_dict
+from artmap.core.types import CameraIntrinsics
+from artmap.mapper import Mapper
+from artmap.sim.synthetic import Rig, SyntheticScene, example_path, example_scene
+
+FPS = 15.0
+
+
+def rss_mib() -> float:
+    """Resident set size of this process [MiB] (Linux /proc; psutil elsewhere)."""
+    try:
+        with open(f"/proc/{os.getpid()}/statm") as fh:
+            return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+    except OSError:  # pragma: no cover - not Linux
+        import psutil
+
+        return psutil.Process().memory_info().rss / 2**20
+
+
+def frames(loop: int) -> list:
+    """One loop through the room, rendered with a small rig (160 x 120 camera, 2 deg lidar)."""
+    base = example_scene(seed=0)
+    rig = Rig(intrinsics=CameraIntrinsics(84.25, 84.25, 79.5, 59.5, 160, 120), lidar_step_deg=2.0)
+    scene = SyntheticScene(base.boxes, rig=rig, seed=0, min_pixels=20)
+    return [scene.render(T, stamp=0) for T in example_path(loop)]
+
+
+def run(n_frames: int, every: int, loop: int, cap: int | None) -> dict[str, float]:
+    manager_module.COVISIBILITY_STAMPS = cap
+    rendered = frames(loop)
+    mapper = Mapper(config_from_dict({"manager": {"stabilizer": "inline"}}))
+    dt = int(1e9 / FPS)
+    gc.collect()
+    tracemalloc.start()
+    rows: list[tuple[int, float, float]] = []
+    snap0 = None
+    t0 = time.perf_counter()
+    print(f"{'frames':>8} {'RSS MiB':>9} {'traced MiB':>11} {'stable':>7} {'s':>6}")
+    for i in range(1, n_frames + 1):
+        r = rendered[i % loop]
+        frame = dataclasses.replace(r.frame, stamp=i * dt)
+        mapper.process(frame, r.detections, on_error="skip")
+        if i % every == 0:
+            gc.collect()
+            traced = tracemalloc.get_traced_memory()[0] / 2**20
+            rows.append((i, rss_mib(), traced))
+            print(f"{i:>8} {rows[-1][1]:>9.1f} {traced:>11.2f} "
+                  f"{len(mapper.stable_artifacts()):>7} {time.perf_counter() - t0:>6.0f}")  # fmt: skip
+            if snap0 is None and len(rows) == 2:
+                snap0 = tracemalloc.take_snapshot()
+    snap1 = tracemalloc.take_snapshot()
+    tracemalloc.stop()
+    warm = rows[1:]  # the first block builds the map
+    f = np.array([r[0] for r in warm], float)
+    per_k = {
+        "rss_mib_per_1k": float(np.polyfit(f, [r[1] for r in warm], 1)[0] * 1000),
+        "traced_mib_per_1k": float(np.polyfit(f, [r[2] for r in warm], 1)[0] * 1000),
+    }
+    print(f"\nafter warm-up ({warm[0][0]}..{warm[-1][0]} frames), stamps cap {cap}:")
+    for k, v in per_k.items():
+        print(f"  {k}: {v:+.3f}  ({v * FPS * 60 / 1000:+.3f} MiB/min at {FPS:.0f} frames/s)")
+    if snap0 is not None:
+        print("  top growth (tracemalloc):")
+        for stat in snap1.compare_to(snap0, "lineno")[:5]:
+            print(f"    {stat.size_diff / 2**20:+.3f} MiB  {stat.traceback}")
+    merged = mapper.finalize()
+    print(f"  final map: {len(merged)} artifacts")
+    return per_k
+
+
+def ui_body(limit: int, mib: int = 200, port: int = 8799) -> None:
+    """RSS of an ``artmap ui`` server (a subprocess) before and after a ``mib`` MiB body."""
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
+    import httpx
+    import psutil
+
+    from artmap.core.artifact_map import ArtifactMap
+    from artmap.io.map_yaml import save_map
+
+    path = Path(tempfile.mkdtemp()) / "artifacts.yaml"
+    save_map(ArtifactMap.create([], frame_id="map"), path)
+    code = (
+        "import uvicorn\nfrom artmap.ui.editor import MapEditor\n"
+        "from artmap.ui.server import create_app\n"
+        f"app = create_app(MapEditor({str(path)!r}), max_body_bytes={limit or 1 << 62})\n"
+        f"uvicorn.run(app, host='127.0.0.1', port={port}, log_level='critical')\n"
+    )
+    server = subprocess.Popen([sys.executable, "-c", code])
+    url = f"http://127.0.0.1:{port}"
+    try:
+        for _ in range(300):
+            try:
+                httpx.get(f"{url}/api/state")
+                break
+            except httpx.TransportError:
+                time.sleep(0.1)
+        proc = psutil.Process(server.pid)
+        before = proc.memory_info().rss / 2**20
+        body = b'{"by": "' + b"a" * (mib << 20) + b'"}'
+        try:
+            status: object = httpx.post(f"{url}/api/save", content=body, timeout=300,
+                                        headers={"Content-Type": "application/json"}).status_code  # fmt: skip
+        except httpx.TransportError as exc:
+            status = type(exc).__name__
+        time.sleep(0.5)
+        after = proc.memory_info().rss / 2**20
+        print(f"body limit {limit or 'off'}: a {mib} MiB body got {status}; "
+              f"server RSS {before:.0f} -> {after:.0f} MiB")  # fmt: skip
+    finally:
+        server.terminate()
+        server.wait()
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frames", type=int, default=20000)
+    ap.add_argument("--every", type=int, default=1000)
+    ap.add_argument("--loop", type=int, default=60, help="poses per loop through the room")
+    ap.add_argument("--stamps-cap", type=int, default=None,
+                    help="co-visibility stamps kept per artifact (0: no cap; default: artmap's)")  # fmt: skip
+    ap.add_argument("--quick", action="store_true", help="2000 frames, blocks of 250")
+    ap.add_argument("--ui", action="store_true", help="the UI server and a 200 MiB body")
+    ap.add_argument("--ui-limit", type=int, default=1 << 20, help="body limit [bytes]; 0: off")
+    args = ap.parse_args(argv)
+    if args.ui:
+        ui_body(args.ui_limit)
+        return 0
+    if args.quick:
+        args.frames, args.every = 2000, 250
+    cap = manager_module.COVISIBILITY_STAMPS if args.stamps_cap is None else args.stamps_cap or None
+    run(args.frames, args.every, args.loop, cap)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
