@@ -89,7 +89,7 @@ def run(n_frames: int, every: int, loop: int, cap: int | None) -> dict[str, floa
                 snap0 = tracemalloc.take_snapshot()
     snap1 = tracemalloc.take_snapshot()
     tracemalloc.stop()
-    warm = rows[1:]  # the first block builds the map
+    warm = rows[1:] if len(rows) > 2 else rows  # the first block builds the map
     f = np.array([r[0] for r in warm], float)
     per_k = {
         "rss_mib_per_1k": float(np.polyfit(f, [r[1] for r in warm], 1)[0] * 1000),
