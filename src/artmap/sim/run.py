@@ -147,7 +147,9 @@ def simulate(
 
     setups = [SensorSetup(s) for s in setups]
     uses_lidar = any(s is not SensorSetup.CAMERA for s in setups)
-    mappers: dict[str, Mapper] = {s.value: Mapper(mapper_config(config, s)) for s in setups}
+    mappers: dict[str, Mapper] = {
+        SensorSetup(s).value: Mapper(mapper_config(config, s)) for s in setups
+    }
     for name, cfg in (variants or {}).items():
         mappers[name] = Mapper(mapper_config(cfg, cfg.sensors))
     uses_lidar = uses_lidar or any(
