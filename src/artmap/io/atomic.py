@@ -1,10 +1,17 @@
-"""Atomic file writes: a crash never leaves a truncated file behind."""
+"""Atomic file writes: a crash never leaves a truncated file behind.
+
+A rewritten file keeps its previous permission bits; a new one gets
+``0o666 & ~umask``, as ``open()`` would give it. A failed write (a full disk,
+a read-only folder) leaves the old file as it was and no temp file behind.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import os
+import secrets
 import shutil
+import stat
 import tempfile
 from pathlib import Path
 
@@ -25,9 +32,10 @@ def atomic_write_bytes(path: str | Path, data: bytes, *, backup: bool = False) -
     """Write ``data`` to ``path`` atomically, like :func:`atomic_write_text`."""
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    fd, tmp = _create_temp(target, ".tmp")
     try:
         with os.fdopen(fd, "wb") as fh:
+            _keep_mode(target, fh.fileno())
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
@@ -42,16 +50,48 @@ def atomic_write_bytes(path: str | Path, data: bytes, *, backup: bool = False) -
     return target
 
 
+def _create_temp(target: Path, suffix: str) -> tuple[int, str]:
+    """A new, empty ``.<name>.<random><suffix>`` next to ``target``, opened for writing.
+
+    Created with mode 0o666 so that the kernel applies the umask (``mkstemp``
+    would make it 0o600 whatever the umask).
+    """
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0)
+    for _ in range(100):
+        tmp = target.parent / f".{target.name}.{secrets.token_hex(4)}{suffix}"
+        try:
+            return os.open(tmp, flags, 0o666), str(tmp)
+        except FileExistsError:  # pragma: no cover - 2^32 names
+            continue
+    raise FileExistsError(f"no free temp file name next to {target}")  # pragma: no cover
+
+
+def _keep_mode(target: Path, fd: int) -> None:
+    """Give the open temp file ``fd`` the permission bits of ``target``, if it exists."""
+    try:
+        mode = stat.S_IMODE(os.stat(target).st_mode)
+    except FileNotFoundError:
+        return  # a new file: the umask decided
+    with contextlib.suppress(OSError):  # a file system without modes
+        os.fchmod(fd, mode)
+
+
 def _backup(target: Path) -> None:
-    """Copy the current version to ``target~`` (itself atomically): the target never disappears."""
+    """Copy the current version to ``target~`` (itself atomically): the target never disappears.
+
+    A failed copy (a full disk) removes its partial temp file and raises.
+    """
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".bak", dir=target.parent)
     os.close(fd)
     try:
-        shutil.copy2(target, tmp)
+        shutil.copy2(target, tmp)  # the permission bits too
         os.replace(tmp, target.with_name(target.name + "~"))
-    except FileNotFoundError:  # the target vanished meanwhile: nothing to back up
+    except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        if not isinstance(exc, FileNotFoundError) or target.exists():
+            raise
+        # else the target vanished meanwhile: nothing to back up
 
 
 def _fsync_dir(folder: Path) -> None:

@@ -2,13 +2,17 @@
 
 Saves are atomic (temp file + fsync + rename); loading uses safe YAML and
 validates every field, rejecting a bad file with a message naming the field
-(``artifacts[3].radius: ...``). Floats are written with Python's shortest
-round-trip repr, so ``load_map(save_map(m)) == m`` exactly.
+(``artifacts[3].radius: ...``). Saving runs the same validation on the data it
+is about to write, so a map that could not be loaded back is refused before
+anything is written. Floats are written with Python's shortest round-trip repr,
+so ``load_map(save_map(m)) == m`` exactly. The C (libyaml) loader and dumper are
+used when PyYAML has them.
 """
 
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 from typing import Any, Literal
 
@@ -20,9 +24,36 @@ from artmap.core.artifact_map import SCHEMA_VERSION, ArtifactMap, Tombstone
 from artmap.core.types import Artifact, Sensor
 from artmap.errors import MapFormatError
 from artmap.io.atomic import atomic_write_text
-from artmap.io.yamlfile import read_yaml_file
+from artmap.io.yamlfile import SAFE_LOADER, read_yaml_file
 
 _SENSORS = {s.value for s in Sensor}
+
+# C0 controls, DEL, C1 controls (NEL included), lone surrogates, line / paragraph separators
+_BAD_TEXT = re.compile("[\x00-\x1f\x7f-\x9f\ud800-\udfff\u2028\u2029]")
+
+
+def text_problem(text: str) -> str | None:
+    """Why ``text`` cannot be a text field of a map (None when it can).
+
+    Refused: control characters (C0, DEL, C1 including NEL U+0085), lone
+    surrogates (not Unicode: UTF-8 cannot encode them) and the line / paragraph
+    separators U+2028 / U+2029. YAML would silently turn the line breaks into
+    spaces on the next load and refuse the surrogates.
+    """
+    bad = _BAD_TEXT.search(text)
+    if bad is None:
+        return None
+    c = bad.group()
+    kind = "a lone surrogate" if "\ud800" <= c <= "\udfff" else "a control character"
+    return f"{kind} (U+{ord(c):04X}) at position {bad.start()} is not allowed"
+
+
+def _clean(v: Any) -> Any:
+    """A text field's value, checked before pydantic's type check (which refuses surrogates vaguely)."""
+    problem = text_problem(v) if isinstance(v, str) else None
+    if problem:
+        raise ValueError(problem)
+    return v
 
 
 class _Strict(BaseModel):
@@ -59,6 +90,11 @@ class _ArtifactEntry(_Strict):
     def _finite_scalar(cls, v: float) -> float:
         return _finite(v)
 
+    @field_validator("class_", mode="before")
+    @classmethod
+    def _text(cls, v: Any) -> Any:
+        return _clean(v)
+
     @field_validator("sensors")
     @classmethod
     def _known_sensors(cls, v: dict[str, int]) -> dict[str, int]:
@@ -79,6 +115,23 @@ class _TombstoneEntry(_Strict):
     deleted_by: str = ""
     reason: str = ""
 
+    @field_validator("position")
+    @classmethod
+    def _finite_position(cls, v: tuple[float, float, float]) -> tuple[float, float, float]:
+        for x in v:
+            _finite(x)
+        return v
+
+    @field_validator("radius")
+    @classmethod
+    def _finite_scalar(cls, v: float) -> float:
+        return _finite(v)
+
+    @field_validator("class_", "deleted_at", "deleted_by", "reason", mode="before")
+    @classmethod
+    def _text(cls, v: Any) -> Any:
+        return _clean(v)
+
 
 class _MapFile(_Strict):
     artmap_map: Literal[1] = Field(description="schema version")
@@ -88,6 +141,11 @@ class _MapFile(_Strict):
     config: dict[str, Any] | None = None
     artifacts: list[_ArtifactEntry] = Field(default_factory=list)
     tombstones: list[_TombstoneEntry] = Field(default_factory=list)
+
+    @field_validator("frame_id", "created", "generator", mode="before")
+    @classmethod
+    def _text(cls, v: Any) -> Any:
+        return _clean(v)
 
 
 # ---------------------------------------------------------------------------- to / from data
@@ -137,27 +195,7 @@ def tombstone_to_dict(t: Tombstone) -> dict[str, Any]:
 
 def map_from_dict(data: Any, source: str = "<data>") -> ArtifactMap:
     """Validate file-schema data into an :class:`ArtifactMap`; raises :class:`MapFormatError`."""
-    if not isinstance(data, dict):
-        raise MapFormatError(
-            f"{source}: the top level must be a mapping, got {type(data).__name__}"
-        )
-    version = data.get("artmap_map")
-    if version is None:
-        raise MapFormatError(
-            f"{source}: missing 'artmap_map' (the schema version); not an artmap map file?"
-        )
-    if version != SCHEMA_VERSION:
-        raise MapFormatError(
-            f"{source}: artmap_map: unsupported schema version {version!r} (this artmap reads {SCHEMA_VERSION})"
-        )
-    try:
-        f = _MapFile.model_validate(data)
-    except ValidationError as exc:
-        raise MapFormatError(f"{source}: " + _describe(exc)) from None
-    ids = [a.id for a in f.artifacts]
-    if len(ids) != len(set(ids)):
-        dup = sorted({i for i in ids if ids.count(i) > 1})
-        raise MapFormatError(f"{source}: artifacts: duplicate id(s) {dup}")
+    f = _validated(data, source)
     artifacts = tuple(
         Artifact(
             id=a.id,
@@ -189,13 +227,39 @@ def map_from_dict(data: Any, source: str = "<data>") -> ArtifactMap:
     )
 
 
+def _validated(data: Any, source: str) -> _MapFile:
+    """File-schema data checked field by field (the one validation of loads and saves)."""
+    if not isinstance(data, dict):
+        raise MapFormatError(
+            f"{source}: the top level must be a mapping, got {type(data).__name__}"
+        )
+    version = data.get("artmap_map")
+    if version is None:
+        raise MapFormatError(
+            f"{source}: missing 'artmap_map' (the schema version); not an artmap map file?"
+        )
+    if version != SCHEMA_VERSION:
+        raise MapFormatError(
+            f"{source}: artmap_map: unsupported schema version {version!r} (this artmap reads {SCHEMA_VERSION})"
+        )
+    try:
+        f = _MapFile.model_validate(data)
+    except ValidationError as exc:
+        raise MapFormatError(f"{source}: " + _describe(exc)) from None
+    ids = [a.id for a in f.artifacts]
+    if len(ids) != len(set(ids)):
+        dup = sorted({i for i in ids if ids.count(i) > 1})
+        raise MapFormatError(f"{source}: artifacts: duplicate id(s) {dup}")
+    return f
+
+
 def _describe(exc: ValidationError) -> str:
     parts = []
     for err in exc.errors()[:5]:
         loc = ""
         for p in err["loc"]:
             loc += f"[{p}]" if isinstance(p, int) else (f".{p}" if loc else str(p))
-        parts.append(f"{loc or '<root>'}: {err['msg']}")
+        parts.append(f"{loc or '<root>'}: {err['msg'].removeprefix('Value error, ')}")
     more = len(exc.errors()) - 5
     return "; ".join(parts) + (f" (and {more} more)" if more > 0 else "")
 
@@ -203,8 +267,11 @@ def _describe(exc: ValidationError) -> str:
 # ---------------------------------------------------------------------------- files
 
 
-class _Dumper(yaml.SafeDumper):
-    """Safe dumper that writes lists of scalars inline (``position: [1.0, 2.0, 0.5]``)."""
+_SafeDumper: type = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
+
+class _Dumper(_SafeDumper):  # type: ignore[misc, valid-type]
+    """Safe dumper (C when available) that writes lists of scalars inline (``position: [1.0, 2.0, 0.5]``)."""
 
 
 def _represent_list(dumper: yaml.SafeDumper, data: list[Any]) -> yaml.Node:
@@ -214,25 +281,38 @@ def _represent_list(dumper: yaml.SafeDumper, data: list[Any]) -> yaml.Node:
 
 _Dumper.add_representer(list, _represent_list)
 
+_HEADER = "# artmap artifacts map; schema: docs/map_format.md\n"
+
+
+def _dump(data: dict[str, Any]) -> str:
+    return _HEADER + yaml.dump(data, Dumper=_Dumper, sort_keys=False, allow_unicode=True)
+
 
 def dumps_map(m: ArtifactMap) -> str:
-    """The YAML text of a map."""
-    header = "# artmap artifacts map; schema: docs/map_format.md\n"
-    return header + yaml.dump(map_to_dict(m), Dumper=_Dumper, sort_keys=False, allow_unicode=True)
+    """The YAML text of a map (not validated: see :func:`save_map`)."""
+    return _dump(map_to_dict(m))
 
 
 def loads_map(text: str, source: str = "<string>") -> ArtifactMap:
     """Parse YAML text (safe loader) into a map; raises :class:`MapFormatError`."""
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=SAFE_LOADER)
     except yaml.YAMLError as exc:
         raise MapFormatError(f"{source}: not valid YAML: {exc}") from None
     return map_from_dict(data, source)
 
 
 def save_map(m: ArtifactMap, path: str | Path, *, backup: bool = False) -> Path:
-    """Write ``m`` to ``path`` atomically (temp file + fsync + rename)."""
-    return atomic_write_text(path, dumps_map(m), backup=backup)
+    """Validate ``m`` as :func:`load_map` would, then write it atomically (temp file + fsync + rename).
+
+    Raises:
+        MapFormatError: the map would not load back (a non-finite value, a text
+            field with a control character, ...): nothing is written and the
+            previous file is kept.
+    """
+    data = map_to_dict(m)
+    _validated(data, f"refusing to save {path}")
+    return atomic_write_text(path, _dump(data), backup=backup)
 
 
 def load_map(path: str | Path) -> ArtifactMap:

@@ -16,6 +16,9 @@ import yaml
 
 from artmap.errors import ArtmapError
 
+SAFE_LOADER: type = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+"""The safe loader, in C (libyaml) when PyYAML has it: about 5x faster on large maps."""
+
 
 def read_text_file(path: str | Path, error: type[ArtmapError], what: str) -> str:
     """The UTF-8 text of a file.
@@ -52,7 +55,7 @@ def parse_yaml_text(text: str, error: type[ArtmapError], what: str) -> Any:
         error: the text is not valid YAML (or nests too deeply to parse).
     """
     try:
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=SAFE_LOADER)  # a safe loader (C or Python)
     except yaml.YAMLError as exc:
         raise error(f"{what} is not valid YAML: {yaml_problem(exc)}") from None
     except RecursionError:

@@ -39,6 +39,7 @@ import math
 import os
 import secrets
 import threading
+import unicodedata
 from collections import deque
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
@@ -51,7 +52,7 @@ from artmap.core.artifact_map import ArtifactMap, Tombstone
 from artmap.core.goal import GoalPose, goal_pose
 from artmap.core.types import Artifact
 from artmap.errors import ArtmapError, MapFormatError
-from artmap.io.map_yaml import artifact_to_dict, tombstone_to_dict
+from artmap.io.map_yaml import artifact_to_dict, text_problem, tombstone_to_dict
 
 log = logging.getLogger("artmap.ui")
 
@@ -229,18 +230,25 @@ def _require(m: ArtifactMap, artifact_id: int) -> Artifact:
 
 
 def clean_text(value: Any, what: str, max_len: int = MAX_TEXT_LEN, *, empty: bool = True) -> str:
-    """A stripped single-line string without control characters; raises :class:`EditorError`."""
+    """A stripped, NFC-normalised single-line string; raises :class:`EditorError` (HTTP 400).
+
+    Refused (see :func:`artmap.io.map_yaml.text_problem`, the check the map file
+    itself is loaded and saved with): lone surrogates and control characters
+    (C0, DEL, C1 including NEL, U+2028 / U+2029) anywhere after the stripping.
+    """
     if value is None:
         value = ""
     if not isinstance(value, str):
         raise EditorError(f"{what}: expected a string, got {type(value).__name__}")
     text = value.strip()
+    problem = text_problem(text)
+    if problem:
+        raise EditorError(f"{what}: {problem}")
+    text = unicodedata.normalize("NFC", text)
     if not empty and not text:
         raise EditorError(f"{what}: must not be empty")
     if len(text) > max_len:
         raise EditorError(f"{what}: at most {max_len} characters, got {len(text)}")
-    if any(ord(c) < 32 or ord(c) == 127 for c in text):
-        raise EditorError(f"{what}: control characters are not allowed")
     return text
 
 

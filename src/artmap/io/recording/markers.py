@@ -26,8 +26,8 @@ _PALETTE = [
 
 
 def class_color(class_name: str) -> tuple[float, float, float]:
-    """A colour per class, the same in every run."""
-    return _PALETTE[zlib.crc32(class_name.encode()) % len(_PALETTE)]
+    """A colour per class, the same in every run (any str: a lone surrogate cannot make it fail)."""
+    return _PALETTE[zlib.crc32(class_name.encode("utf-8", "surrogatepass")) % len(_PALETTE)]
 
 
 @dataclass(frozen=True, slots=True)
