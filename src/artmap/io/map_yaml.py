@@ -57,13 +57,22 @@ def _clean(v: Any) -> Any:
 
 
 class _Strict(BaseModel):
+    """Unknown keys are errors; every text field is checked, every float must be finite."""
+
     model_config = ConfigDict(extra="forbid", strict=False)
 
+    @field_validator("*", mode="before")
+    @classmethod
+    def _text(cls, v: Any) -> Any:
+        return _clean(v)
 
-def _finite(v: float) -> float:
-    if not math.isfinite(v):
-        raise ValueError("must be finite")
-    return v
+    @field_validator("*")
+    @classmethod
+    def _finite_floats(cls, v: Any) -> Any:
+        for x in v if isinstance(v, tuple) else (v,):
+            if isinstance(x, float) and not math.isfinite(x):
+                raise ValueError("must be finite")
+        return v
 
 
 class _ArtifactEntry(_Strict):
@@ -77,23 +86,6 @@ class _ArtifactEntry(_Strict):
     first_seen: int
     last_seen: int
     sensors: dict[str, int] = Field(default_factory=dict)
-
-    @field_validator("position")
-    @classmethod
-    def _finite_position(cls, v: tuple[float, float, float]) -> tuple[float, float, float]:
-        for x in v:
-            _finite(x)
-        return v
-
-    @field_validator("radius", "view_angle", "variance")
-    @classmethod
-    def _finite_scalar(cls, v: float) -> float:
-        return _finite(v)
-
-    @field_validator("class_", mode="before")
-    @classmethod
-    def _text(cls, v: Any) -> Any:
-        return _clean(v)
 
     @field_validator("sensors")
     @classmethod
@@ -115,23 +107,6 @@ class _TombstoneEntry(_Strict):
     deleted_by: str = ""
     reason: str = ""
 
-    @field_validator("position")
-    @classmethod
-    def _finite_position(cls, v: tuple[float, float, float]) -> tuple[float, float, float]:
-        for x in v:
-            _finite(x)
-        return v
-
-    @field_validator("radius")
-    @classmethod
-    def _finite_scalar(cls, v: float) -> float:
-        return _finite(v)
-
-    @field_validator("class_", "deleted_at", "deleted_by", "reason", mode="before")
-    @classmethod
-    def _text(cls, v: Any) -> Any:
-        return _clean(v)
-
 
 class _MapFile(_Strict):
     artmap_map: Literal[1] = Field(description="schema version")
@@ -141,11 +116,6 @@ class _MapFile(_Strict):
     config: dict[str, Any] | None = None
     artifacts: list[_ArtifactEntry] = Field(default_factory=list)
     tombstones: list[_TombstoneEntry] = Field(default_factory=list)
-
-    @field_validator("frame_id", "created", "generator", mode="before")
-    @classmethod
-    def _text(cls, v: Any) -> Any:
-        return _clean(v)
 
 
 # ---------------------------------------------------------------------------- to / from data
