@@ -79,7 +79,8 @@ def test_paper_preset_restores_the_papers_pipeline() -> None:
     )
     assert ours.manager.separate_covisible and ours.manager.merge_classes
     assert ours.manager.merge_distance_factor == 1.75
-    assert paper.fusion.surface_offset == 0.0 and ours.fusion.surface_offset == 0.4
+    assert paper.fusion.surface_offset == 0.0 and ours.fusion.surface_offset == 0.3
+    assert ours.lidar.ground.enabled and not paper.lidar.ground.enabled
     assert paper.fusion.consistency_gate is None and ours.fusion.consistency_gate == 1.5
     assert (
         paper.fusion.acc_c == ours.fusion.acc_c

@@ -35,6 +35,7 @@ class ArtmapConfig(BaseModel):
         min_score: detections below this confidence are ignored.
         border_margin_px: ignore detections whose mask is within this many pixels of the
             image border (truncated views; 0: off, as the paper).
+        map_up: the map frame's up axis (default +z).
         camera, lidar: per-sensor centroid estimation; fusion: Eq. (4)-(5); manager: Section III-B.
     """
 
@@ -45,6 +46,7 @@ class ArtmapConfig(BaseModel):
     min_score: float = Field(0.0, ge=0.0, le=1.0)
     border_margin_px: int = Field(0, ge=0)
     truncated_views: Literal["drop", "update"] = "drop"
+    map_up: tuple[float, float, float] = (0.0, 0.0, 1.0)
     camera: CameraCentroidParams = Field(default_factory=CameraCentroidParams)
     lidar: LidarCentroidParams = Field(default_factory=LidarCentroidParams)
     fusion: FusionParams = Field(default_factory=FusionParams)
@@ -63,6 +65,7 @@ class ArtmapConfig(BaseModel):
             min_score=self.min_score,
             border_margin_px=self.border_margin_px,
             truncated_views=self.truncated_views,
+            map_up=self.map_up,
             camera=self.camera,
             lidar=self.lidar,
             fusion=self.fusion,

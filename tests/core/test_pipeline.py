@@ -91,13 +91,17 @@ def test_observation_is_in_the_map_frame_with_eq6_angle(K) -> None:  # type: ign
         3.0, abs=5e-3
     )
     assert o.sensors == {Sensor.CAMERA} and o.stamp == 5 and o.score == 0.8
-    # the default surface correction moves it 0.4 rho further along the optical axis
+    # the default surface correction moves it 0.3 x its half width further along the optical axis
     # (map +x); rho = 0.5 * (width + depth extent 0) / 2 = width / 4 for the flat plate
     default = ArtifactsMapper(MapperParams(manager=ManagerParams(stabilizer="inline")))
     (c,) = default.process(frame, [Detection("box", 0.8, mask)])
     width = 80 * 3.0 / K.fx  # 80 columns at 3 m
     assert c.radius == pytest.approx(width / 4, rel=0.05)
-    np.testing.assert_allclose(c.position - o.position, [0.4 * c.radius, 0.0, 0.0], atol=1e-4)
+    # 0.3 x the half width seen face-on; the points' pixel centres span 79 columns, the
+    # 2 cm voxel centroids a little less
+    shift = 0.3 * (79 * 3.0 / K.fx) / 2
+    assert c.position[0] - o.position[0] == pytest.approx(shift, rel=0.02)
+    np.testing.assert_allclose((c.position - o.position)[1:], [0.0, 0.0], atol=1e-4)
     np.testing.assert_allclose(c.camera_centroid, o.camera_centroid)  # the raw estimate
 
 

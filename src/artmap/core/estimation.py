@@ -21,13 +21,14 @@ from __future__ import annotations
 import functools
 import math
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import numpy.typing as npt
 
 from artmap.core import _kernels
 from artmap.core._kernels import radius_neighbor_counts, voxel_centroids
+from artmap.core.ground import ground_points
 from artmap.core.params import CameraCentroidParams, DepthClusterParams, LidarCentroidParams
 from artmap.core.types import BoolArray, CameraIntrinsics, FloatArray
 from artmap.errors import InputError
@@ -41,11 +42,18 @@ class CentroidEstimate:
         centroid: (3,) mean of the filtered points [m], camera frame.
         radius: rho of the filtered points [m] (see :func:`radius_from_extents`).
         n_points: points that survived the filters.
+        cross_radius: half the points' horizontal extent across the viewing direction
+            [m] (the half width seen from the camera; for the surface correction).
+        fallback: ``None``, or which safeguard gave this estimate: ``"ground"`` (the mask
+            had too few points without the ground), ``"filter"`` (the radius filter would
+            have removed most of the cluster, so it was not applied).
     """
 
     centroid: FloatArray
     radius: float
     n_points: int
+    cross_radius: float = 0.0
+    fallback: str | None = None
 
     @property
     def distance(self) -> float:
@@ -184,7 +192,25 @@ def _estimate(
     else:
         e = np.sort(extents)
         size = 0.5 * (e[1] + e[2])
-    return CentroidEstimate(stats[2:5] / n, float(scale * size), n)
+    centroid = stats[2:5] / n
+    return CentroidEstimate(
+        centroid, float(scale * size), n, cross_half_extent(centroid, extents[0], extents[2])
+    )
+
+
+def cross_half_extent(centroid: FloatArray, extent_x: float, extent_z: float) -> float:
+    """Half the width across the horizontal viewing direction of an axis-aligned box [m].
+
+    The box has extents ``extent_x``, ``extent_z`` along the camera's x and z axes (the
+    horizontal plane of a level camera); seen along the unit direction ``(c_x, c_z) / |c|``
+    of ``centroid``, its width across that direction is ``|e_x c_z| + |e_z c_x|`` over
+    ``|c|`` (straight ahead: ``e_x``; straight to the side: ``e_z``).
+    """
+    cx, cz = float(centroid[0]), float(centroid[2])
+    n = math.hypot(cx, cz)
+    if n < 1e-9:
+        return 0.5 * max(float(extent_x), float(extent_z))
+    return 0.5 * (abs(extent_x * cz) + abs(extent_z * cx)) / n
 
 
 def voxel_downsample(points: FloatArray, voxel_size: float) -> FloatArray:
@@ -355,10 +381,13 @@ class LidarProjection:
         points_camera: (M, 3) points in the camera optical frame, only those in
             front of the camera, inside the image and inside the lidar's range [m].
         pixels: (M,) linear pixel index ``row * width + col`` of each point.
+        ground: optional (M,) bool, the ground returns among them
+            (:func:`artmap.core.ground.ground_points`); None: not classified.
     """
 
     points_camera: FloatArray
     pixels: npt.NDArray[np.int64]
+    ground: BoolArray | None = None
 
     @classmethod
     def empty(cls) -> LidarProjection:
@@ -372,11 +401,14 @@ class LidarProjection:
         T_camera_lidar: FloatArray,
         intrinsics: CameraIntrinsics,
         params: LidarCentroidParams,
+        up: FloatArray | None = None,
     ) -> LidarProjection:
         """Transform (N, 3) lidar-frame points into the camera frame and project them.
 
         Drops non-finite points, points outside ``[min_range, max_range]`` of the
-        lidar, behind the camera (z <= ``min_z``) or outside the image.
+        lidar, behind the camera (z <= ``min_z``) or outside the image. With ``up`` (the
+        map's up axis in the camera frame) and ``params.ground.enabled``, the ground
+        returns are classified.
         """
         pts = np.ascontiguousarray(points_lidar, dtype=np.float64)
         T = np.asarray(T_camera_lidar, dtype=np.float64)
@@ -394,10 +426,30 @@ class LidarProjection:
             float(params.max_range) ** 2,
             float(params.min_z),
         )
-        return cls(pts_c, pix)
+        ground = None
+        if up is not None and params.ground.enabled and len(pix):
+            g = params.ground
+            ground = ground_points(
+                pts_c,
+                up,
+                cell=g.cell,
+                neighbourhood=g.neighbourhood,
+                quantile=g.quantile,
+                tolerance=g.tolerance,
+                slope=g.slope,
+                min_depth_below=g.min_depth_below,
+            )
+        return cls(pts_c, pix, ground)
 
     def __len__(self) -> int:
         return len(self.pixels)
+
+    def without_ground(self) -> LidarProjection:
+        """The projection without its ground returns (itself when none were classified)."""
+        if self.ground is None or not self.ground.any():
+            return self
+        keep = ~self.ground
+        return LidarProjection(self.points_camera[keep], self.pixels[keep])
 
     def points_in_mask(self, mask: BoolArray) -> FloatArray:
         """The camera-frame points whose pixel lies inside ``mask`` (H, W)."""
@@ -407,12 +459,38 @@ class LidarProjection:
 
 
 def lidar_centroid(
-    projection: LidarProjection, mask: BoolArray, params: LidarCentroidParams
+    projection: LidarProjection,
+    mask: BoolArray,
+    params: LidarCentroidParams,
+    fallback: LidarProjection | None = None,
 ) -> CentroidEstimate | None:
     """Lidar centroid X_L of one mask (Section III-A), in the camera optical frame.
 
+    Steps: the points in the mask, the nearest dominant range cluster, the radius outlier
+    filter (count-scaled, and scan-resolution-aware with ``params.resolution_deg``; not
+    applied when it would remove more than ``params.filter_max_removed`` of the cluster),
+    the mean.
+
+    Args:
+        projection: the frame's projected scan, usually without its ground returns
+            (:meth:`LidarProjection.without_ground`).
+        fallback: the full projection, used when ``projection`` leaves fewer than
+            ``params.min_points`` points in the mask (the estimate is then marked
+            ``fallback="ground"``).
+
     Returns None when fewer than ``params.min_points`` points survive.
     """
+    est = _lidar_centroid(projection, mask, params)
+    if est is None and fallback is not None and fallback is not projection:
+        est = _lidar_centroid(fallback, mask, params)
+        if est is not None:
+            est = replace(est, fallback="ground")
+    return est
+
+
+def _lidar_centroid(
+    projection: LidarProjection, mask: BoolArray, params: LidarCentroidParams
+) -> CentroidEstimate | None:
     if len(projection.pixels) < params.min_points:
         return None
     flat, _ = _flat_mask(mask)
@@ -435,7 +513,37 @@ def lidar_centroid(
         return None
     distance = float(np.median(np.sqrt(np.einsum("ij,ij->i", points, points))))
     radius, k_min = lidar_outlier_parameters(len(points), params, distance)
+    if params.resolution_deg is not None and k_min > 0:
+        radius, k_min = resolution_outlier_parameters(radius, k_min, distance, params)
     stats = _kernels.radius_filter_stats(points, float(radius), int(k_min))
+    fell_back = None
+    if k_min > 0 and params.filter_max_removed < 1.0:
+        kept = stats[1]
+        if kept < params.min_points or kept < (1.0 - params.filter_max_removed) * len(points):
+            # the filter would delete a dense object (parameters for another scan density)
+            stats = _kernels.radius_filter_stats(points, float(radius), 0)
+            fell_back = "filter"
     if stats[1] < params.min_points:
         return None
-    return _estimate(stats, params.radius_scale, params.radius_axes)
+    est = _estimate(stats, params.radius_scale, params.radius_axes)
+    return est if fell_back is None else replace(est, fallback=fell_back)
+
+
+def resolution_outlier_parameters(
+    radius: float, k_min: int, distance: float, params: LidarCentroidParams
+) -> tuple[float, int]:
+    """Radius-filter parameters for the scan's angular grid at ``distance`` [m].
+
+    A point of a surface facing the lidar has neighbours ``s_h = r dtheta_h`` apart along
+    its ring and ``s_v = r dtheta_v`` apart across rings. The radius is raised to
+    ``1.2 s_v`` (so the adjacent rings count) and the neighbour count capped at half of
+    the ``2 floor(radius / s_h) + 2 floor(radius / s_v)`` neighbours a point on that grid
+    has within the radius, so a clean surface always passes.
+
+    Returns ``(radius [m], min_neighbors)``.
+    """
+    assert params.resolution_deg is not None
+    s_h, s_v = (max(distance * math.radians(a), 1e-6) for a in params.resolution_deg)
+    radius = max(radius, 1.2 * s_v)
+    grid = 2 * math.floor(radius / s_h) + 2 * math.floor(radius / s_v)
+    return radius, max(1, min(k_min, grid // 2))

@@ -33,13 +33,18 @@ from artmap.core.types import FloatArray, Sensor, SensorSetup
 
 @dataclass(frozen=True, slots=True)
 class FusedEstimate:
-    """Fused centroid (camera frame), radius, the distance used and the sensors used."""
+    """Fused centroid (camera frame), radius, the distance used and the sensors used.
+
+    ``cross_radius`` (the half width seen from the camera [m]) is fused with the same xi
+    as the radius; the surface correction uses it.
+    """
 
     centroid: FloatArray
     radius: float
     distance: float
     sensors: frozenset[Sensor]
     weight: float  # xi actually applied to the camera estimate (1 camera only, 0 lidar only)
+    cross_radius: float = 0.0
 
 
 def fusion_weight(distance: float, params: FusionParams) -> float:
@@ -77,7 +82,8 @@ def fuse(
     xi = fusion_weight(d, params)
     centroid = xi * camera.centroid + (1.0 - xi) * lidar.centroid
     radius = xi * camera.radius + (1.0 - xi) * lidar.radius
-    return FusedEstimate(centroid, radius, d, _BOTH, xi)
+    cross = xi * camera.cross_radius + (1.0 - xi) * lidar.cross_radius
+    return FusedEstimate(centroid, radius, d, _BOTH, xi, cross)
 
 
 def consistent(
@@ -99,4 +105,4 @@ def _single(
 ) -> FusedEstimate | None:
     if est is None:
         return None
-    return FusedEstimate(est.centroid, est.radius, est.distance, sensors, weight)
+    return FusedEstimate(est.centroid, est.radius, est.distance, sensors, weight, est.cross_radius)

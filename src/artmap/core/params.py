@@ -98,12 +98,22 @@ LIMITS: dict[str, dict[str, Limit]] = {
         "outlier_neighbor_fraction": Limit(0, 1),
         "outlier_neighbors_max": Limit(1, 10_000),
         "radius_scale": Limit(0, 10, _POS),
+        "filter_max_removed": Limit(0, 1),
+    },
+    "ground": {
+        "cell": Limit(0, 100, _POS),  # [m]
+        "neighbourhood": Limit(0, 50),  # [cells]
+        "quantile": Limit(0, 1),
+        "tolerance": Limit(0, 10),  # [m]
+        "slope": Limit(0, 1),  # [m per m of range]
+        "min_depth_below": Limit(0, 100),  # [m]
     },
     "fusion": {
         "min_c": Limit(0, 1000),  # [m]
         "acc_c": Limit(0, 1000),  # [m]
         "max_c": Limit(0, 1000),  # [m]
-        "surface_offset": Limit(0, 10),  # [x rho]
+        "surface_offset": Limit(0, 10),  # [x the cross-range half extent]
+        "surface_offset_max": Limit(0, 100),  # [m]
         "consistency_gate": Limit(0, 1000),  # [x rho]; null: off
     },
     "manager": {
@@ -210,6 +220,37 @@ class CameraCentroidParams:
 
 
 @dataclass(frozen=True)
+class GroundParams:
+    """Ground returns removed from the lidar points before the lidar centroid
+    (:func:`artmap.core.ground.ground_points`; the map's up axis is ``map_up``).
+
+    On a real scan the road fills every range bin between the sensor and an object, so a
+    mask's range cluster runs from the road in front to the wall behind. A cell's ground
+    level is the ``quantile`` of the lowest returns of the cells within ``neighbourhood``
+    cells (``cell`` m on a side); points up to ``tolerance + slope * range`` above it are
+    ground, where that level is at least ``min_depth_below`` below the sensor. When a mask
+    keeps fewer than ``lidar.min_points`` points without its ground points, its points
+    with them are used (counted in ``MapperStats.lidar_ground_fallbacks``). Chosen on the
+    8 KITTI frames of ``real-lidar-boxes`` (benchmarks/real_boxes.py, tolerance
+    0.1-0.25 m equally good) and checked on the simulator's held-out seeds.
+    ``enabled: false`` is the paper's pipeline.
+    """
+
+    __pydantic_config__ = _STRICT
+
+    enabled: bool = True
+    cell: float = 1.0
+    neighbourhood: int = 2
+    quantile: float = 0.25
+    tolerance: float = 0.15
+    slope: float = 0.002
+    min_depth_below: float = 0.1
+
+    def __post_init__(self) -> None:
+        _check_limits("ground", self)
+
+
+@dataclass(frozen=True)
 class LidarCentroidParams:
     """Lidar centroid X_L (Section III-A, Eq. 2) and its count-scaled radius outlier filter.
 
@@ -227,6 +268,16 @@ class LidarCentroidParams:
         min_z: points need camera-frame z above this to be "in front" [m].
         min_points: fewer surviving points give no lidar centroid.
         radius_scale, radius_axes: as for the camera (default ``"horizontal"``).
+        resolution_deg: the scan's (horizontal, vertical) angular steps [deg] (e.g.
+            RS-Helios16 0.2 / 2.0, HDL-64E 0.17 / 0.42); when given, the radius filter's
+            radius covers the ring spacing ``1.2 r dtheta_v`` at the cluster's range r and
+            its neighbour count is capped at half the neighbours a point on that grid has
+            within the radius, so a sparse 16-ring scan is not filtered away.
+        filter_max_removed: a radius filter that would remove more than this fraction of a
+            cluster (or leave fewer than ``min_points``) is not applied: the unfiltered
+            cluster is used and counted (``MapperStats.lidar_filter_fallbacks``). A filter
+            tuned for one scan density must not delete a dense object in another.
+        ground: ground removal (:class:`GroundParams`).
     """
 
     __pydantic_config__ = _STRICT
@@ -244,11 +295,17 @@ class LidarCentroidParams:
     outlier_neighbors_max: int = 5
     radius_scale: float = 0.5
     radius_axes: Literal["largest", "horizontal"] = "horizontal"
+    resolution_deg: tuple[float, float] | None = None
+    filter_max_removed: float = 0.5
+    # dominance 0.5: with the ground gone, a box-shaped mask of a partly occluded object
+    # holds the occluder as a nearer cluster; 0.3 kept it whenever it had a third of the
+    # object's points (real-lidar-boxes: 29 -> 30 of 40 inside the box)
     depth_cluster: DepthClusterParams = field(
         default_factory=lambda: DepthClusterParams(
-            bin_width=0.1, bin_growth=0.01, valley_fraction=0.0, max_gap_bins=2
+            bin_width=0.1, bin_growth=0.01, valley_fraction=0.0, max_gap_bins=2, dominance=0.5
         )
     )
+    ground: GroundParams = field(default_factory=GroundParams)
 
     def __post_init__(self) -> None:
         _positive(
@@ -274,6 +331,14 @@ class LidarCentroidParams:
             raise ConfigError("lidar.outlier_radius_min must be <= lidar.outlier_radius_max")
         if self.min_points < 1:
             raise ConfigError(f"lidar.min_points: must be >= 1, got {self.min_points}")
+        if self.resolution_deg is not None and not (
+            len(self.resolution_deg) == 2
+            and all(math.isfinite(a) and 0 < a <= 45 for a in self.resolution_deg)
+        ):
+            raise ConfigError(
+                "lidar.resolution_deg: must be two angles in (0, 45] deg "
+                f"(horizontal, vertical), got {self.resolution_deg}"
+            )
         _check_limits("lidar", self)
 
 
@@ -283,11 +348,16 @@ class FusionParams:
 
     ``surface_offset`` (not in the paper): the fused centroid is the mean of the *visible*
     surface, between the sensor and the object's centre; it is moved away from the camera
-    along the horizontal viewing direction by ``surface_offset * rho``
-    (:func:`artmap.core.geometry.surface_corrected`). 0 turns it off (the paper). The
-    default 0.4 was chosen on simulated runs (office and maze, seeds 0-2, both profiles:
-    median error 0.13 -> 0.07 m; 0.3-0.5 are equally good, 0.75 and more overshoot with
-    noisy radii) and checked on seeds 3-4 (benchmarks/experiment_targets.md).
+    along the horizontal viewing direction by ``surface_offset`` times the estimate's
+    cross-range half extent (its half width seen from the camera), at most
+    ``surface_offset_max`` metres (:func:`artmap.core.geometry.surface_corrected`). 0 turns
+    it off (the paper). The half width, not the radius rho, because rho also counts the
+    extent *along* the viewing ray, which a cluster reaching onto the road or the wall
+    behind inflates (a car 8 m away on a real scan: rho 5.2 m, shift 2.1 m before).
+    0.3 keeps the shift of round objects where the earlier 0.4 rho put it (rho = 0.75 R for
+    the visible half of a cylinder of radius R); chosen on simulated office/maze seeds 0-2
+    and checked on KITTI (benchmarks/real_boxes.py: median error 1.07 -> 0.9 m, inside
+    counts unchanged) and the held-out simulated seeds (benchmarks/experiment_targets.md).
     """
 
     __pydantic_config__ = _STRICT
@@ -295,7 +365,8 @@ class FusionParams:
     min_c: float = 0.3
     acc_c: float = 4.0
     max_c: float = 6.0
-    surface_offset: float = 0.4
+    surface_offset: float = 0.3
+    surface_offset_max: float = 0.5
     consistency_gate: float | None = 1.5
 
     def __post_init__(self) -> None:
@@ -414,6 +485,9 @@ class MapperParams:
             part; a long object seen up close then yields one artifact per end.
         truncated_views: what happens to such a partial view: ``"drop"`` it, or
             ``"update"``: it may update an existing artifact but never creates one.
+        map_up: the map frame's up direction (default +z, REP 103). Ground removal uses
+            it; a frame whose camera optical y axis is more than 30 deg from -map_up is
+            logged once (a world frame that is a camera frame, y down, is the usual cause).
     """
 
     __pydantic_config__ = _STRICT
@@ -423,6 +497,7 @@ class MapperParams:
     min_score: float = 0.0
     border_margin_px: int = 0
     truncated_views: Literal["drop", "update"] = "drop"
+    map_up: tuple[float, float, float] = (0.0, 0.0, 1.0)
     camera: CameraCentroidParams = field(default_factory=CameraCentroidParams)
     lidar: LidarCentroidParams = field(default_factory=LidarCentroidParams)
     fusion: FusionParams = field(default_factory=FusionParams)
@@ -430,6 +505,13 @@ class MapperParams:
 
     def __post_init__(self) -> None:
         _fraction("mapper", min_score=self.min_score)
+        up = self.map_up
+        if not (
+            len(up) == 3
+            and all(math.isfinite(v) for v in up)
+            and 1e-6 < math.sqrt(sum(v * v for v in up)) < 1e6
+        ):
+            raise ConfigError(f"map_up: must be a finite non-zero 3-vector, got {up}")
         _non_negative("mapper", border_margin_px=self.border_margin_px)
         _check_limits("mapper", self)
         if self.fusion.min_c >= self.camera.max_range:

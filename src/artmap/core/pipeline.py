@@ -9,6 +9,7 @@ X_L -> fusion (Eq. 4-5) -> observation in the map frame with its view angle
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
@@ -51,6 +52,8 @@ class MapperStats:
     invalid_detections: int = 0
     no_estimate: int = 0
     inconsistent: int = 0
+    lidar_ground_fallbacks: int = 0
+    lidar_filter_fallbacks: int = 0
     observations: int = 0
     skip_reasons: dict[str, int] = field(default_factory=dict)
 
@@ -86,6 +89,7 @@ class ArtifactsMapper:
         self.manager = ArtifactsManager(self.params.manager)
         self.stats = MapperStats()
         self._finalized: list[Artifact] | None = None
+        self._warned_up = False
         self._uses_camera = self.params.sensors in (SensorSetup.CAMERA, SensorSetup.FUSION)
         self._uses_lidar = self.params.sensors in (SensorSetup.LIDAR, SensorSetup.FUSION)
         if self.params.manager.stabilizer == "thread":
@@ -112,6 +116,7 @@ class ArtifactsMapper:
         detections = self._wanted(detections)
         depth = frame.depth_metres() if self._uses_camera else None
         projection = self._lidar_projection(frame)
+        objects = projection.without_ground()
         T_map_base = (
             frame.T_map_base
             if frame.T_map_base is not None
@@ -126,8 +131,15 @@ class ArtifactsMapper:
                 continue
             x_c = self._camera_centroid(frame, depth, det)
             x_l = (
-                lidar_centroid(projection, det.mask, self.params.lidar) if len(projection) else None
+                lidar_centroid(objects, det.mask, self.params.lidar, fallback=projection)
+                if len(projection)
+                else None
             )
+            if x_l is not None and x_l.fallback is not None:
+                if x_l.fallback == "ground":
+                    self.stats.lidar_ground_fallbacks += 1
+                else:
+                    self.stats.lidar_filter_fallbacks += 1
             if self.params.sensors is SensorSetup.FUSION and not consistent(
                 x_c, x_l, self.params.fusion
             ):
@@ -182,8 +194,29 @@ class ArtifactsMapper:
         if not self._uses_lidar or frame.lidar_points is None or frame.T_camera_lidar is None:
             return LidarProjection.empty()
         return LidarProjection.from_scan(
-            frame.lidar_points, frame.T_camera_lidar, frame.intrinsics, self.params.lidar
+            frame.lidar_points,
+            frame.T_camera_lidar,
+            frame.intrinsics,
+            self.params.lidar,
+            up=self._up_in_camera(frame),
         )
+
+    def _up_in_camera(self, frame: Frame) -> np.ndarray:
+        """The map's up axis in the camera optical frame; warns once when the camera's
+        optical y axis (down for a level camera) is far from -up."""
+        up_map = np.asarray(self.params.map_up, dtype=np.float64)
+        up_map = up_map / np.linalg.norm(up_map)
+        up = frame.T_map_camera[:3, :3].T @ up_map
+        if not self._warned_up and up[1] > -0.866:  # optical y more than 30 deg from -up
+            self._warned_up = True
+            log.warning(
+                "the camera's optical y axis is %.0f deg from the map's down direction "
+                "(map_up %s): a map frame that is not z-up (e.g. a camera frame, y down) "
+                "mislabels the ground and the horizontal; set map_up in the config",
+                math.degrees(math.acos(max(-1.0, min(1.0, -float(up[1]))))),
+                list(self.params.map_up),
+            )
+        return up
 
     def _camera_centroid(
         self, frame: Frame, depth: np.ndarray | None, det: Detection
@@ -206,8 +239,10 @@ class ArtifactsMapper:
     ) -> Observation:
         T = frame.T_map_camera
         centroid = fused.centroid
-        if self.params.fusion.surface_offset > 0:
-            centroid = surface_corrected(centroid, fused.radius, self.params.fusion.surface_offset)
+        fp = self.params.fusion
+        if fp.surface_offset > 0:
+            shift = min(fp.surface_offset * fused.cross_radius, fp.surface_offset_max)
+            centroid = surface_corrected(centroid, shift, 1.0)
         position = transform_point(T, centroid)
         return Observation(
             class_name=det.class_name,

@@ -8,6 +8,9 @@ camera:
   radius_axes: largest
 lidar:
   radius_axes: largest
+  filter_max_removed: 1.0
+  ground:
+    enabled: false
 manager:
   stabilizer: inline
   radius_statistic: mean
