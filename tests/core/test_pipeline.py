@@ -217,3 +217,43 @@ def test_border_margin_drops_truncated_views(K) -> None:  # type: ignore[no-unty
     assert [o.partial for o in out] == [False, True]
     assert [a.class_name for a in mapper.temporary_artifacts()] == ["a"]
     assert mapper.manager.stats.partial_skipped == 1
+
+
+def test_every_detection_has_an_outcome_and_observations_name_their_detection(K) -> None:  # type: ignore[no-untyped-def]
+    T_map_camera = np.eye(4)
+    T_map_camera[:3, :3] = [[0, 0, 1], [-1, 0, 0], [0, -1, 0]]
+    depth = np.zeros(K.shape, np.float32)
+    depth[200:280, 280:360] = 3.0
+    depth[100:140, 50:90] = 2.0
+    plate, small = np.zeros(K.shape, bool), np.zeros(K.shape, bool)
+    plate[200:280, 280:360] = True
+    small[100:140, 50:90] = True
+    empty = np.zeros(K.shape, bool)  # no depth under it: no estimate
+    frame = Frame(stamp=5, intrinsics=K, T_map_camera=T_map_camera, depth=depth)
+    mapper = ArtifactsMapper(
+        MapperParams(
+            sensors=SensorSetup.CAMERA,
+            classes=("box", "cup"),
+            min_score=0.5,
+            manager=ManagerParams(stabilizer="inline"),
+        )
+    )
+    dets = [
+        Detection("box", 0.3, plate),  # below min_score
+        Detection("chair", 0.9, plate),  # not a mapped class
+        Detection("cup", 0.9, empty),  # nothing under the mask
+        Detection("cup", 0.9, small),
+        Detection("box", 0.8, np.zeros((2, 2), bool)),  # wrong shape, skipped
+        Detection("box", 0.8, plate),
+    ]
+    obs = mapper.process(frame, dets, on_error="skip")
+    assert mapper.last_outcomes == [
+        "low_score",
+        "class_filtered",
+        "no_estimate",
+        "observation",
+        "invalid",
+        "observation",
+    ]
+    assert [o.detection_index for o in obs] == [3, 5]
+    assert [o.class_name for o in obs] == ["cup", "box"]

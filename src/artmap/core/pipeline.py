@@ -90,6 +90,11 @@ class ArtifactsMapper:
         self.stats = MapperStats()
         self._finalized: list[Artifact] | None = None
         self._warned_up = False
+        #: per detection given to the last ``process`` call, in order, what became of it:
+        #: "observation", "invalid" (mask shape, skipped), "low_score", "class_filtered",
+        #: "truncated" (cut by the border), "inconsistent" (camera and lidar disagree) or
+        #: "no_estimate" (no sensor gave a centroid)
+        self.last_outcomes: list[str] = []
         self._uses_camera = self.params.sensors in (SensorSetup.CAMERA, SensorSetup.FUSION)
         self._uses_lidar = self.params.sensors in (SensorSetup.LIDAR, SensorSetup.FUSION)
         if self.params.manager.stabilizer == "thread":
@@ -112,8 +117,10 @@ class ArtifactsMapper:
                 mask does not match the image; ``"skip"`` logs, counts and skips it.
         """
         self.stats.frames += 1
-        detections = self._checked(frame, detections, on_error)
-        detections = self._wanted(detections)
+        outcomes: list[str] = []
+        self.last_outcomes = outcomes
+        checked = self._checked(frame, detections, on_error, outcomes)
+        wanted = self._wanted(checked, outcomes)
         depth = frame.depth_metres() if self._uses_camera else None
         projection = self._lidar_projection(frame)
         objects = projection.without_ground()
@@ -124,10 +131,11 @@ class ArtifactsMapper:
         )
         observations = []
         margin = self.params.border_margin_px
-        for det in detections:
+        for i, det in wanted:
             partial = margin > 0 and _touches_border(det.mask, margin)
             if partial and self.params.truncated_views == "drop":
                 self.stats.filtered_truncated += 1
+                outcomes[i] = "truncated"
                 continue
             x_c = self._camera_centroid(frame, depth, det)
             x_l = (
@@ -144,12 +152,17 @@ class ArtifactsMapper:
                 x_c, x_l, self.params.fusion
             ):
                 self.stats.inconsistent += 1  # the sensors saw different things
+                outcomes[i] = "inconsistent"
                 continue
             fused = fuse(x_c, x_l, self.params.sensors, self.params.fusion)
             if fused is None:
                 self.stats.no_estimate += 1
+                outcomes[i] = "no_estimate"
                 continue
-            observations.append(self._observation(frame, det, fused, x_c, x_l, T_map_base, partial))
+            outcomes[i] = "observation"
+            observations.append(
+                self._observation(frame, det, fused, x_c, x_l, T_map_base, partial, i)
+            )
         self.stats.observations += len(observations)
         self.manager.update(observations)
         if self.params.manager.stabilizer == "inline":
@@ -158,8 +171,12 @@ class ArtifactsMapper:
 
     # ------------------------------------------------------------------ steps
     def _checked(
-        self, frame: Frame, detections: Sequence[Detection], on_error: str
-    ) -> list[Detection]:
+        self,
+        frame: Frame,
+        detections: Sequence[Detection],
+        on_error: str,
+        outcomes: list[str],
+    ) -> list[tuple[int, Detection]]:
         if not isinstance(frame, Frame):
             raise InputError(f"process: expected a Frame, got {type(frame).__name__}")
         if detections is None or isinstance(detections, (str, bytes)):
@@ -169,6 +186,7 @@ class ArtifactsMapper:
         shape = frame.intrinsics.shape
         good = []
         for i, det in enumerate(detections):
+            outcomes.append("pending")
             if not isinstance(det, Detection):
                 raise InputError(f"detection {i}: expected a Detection, got {type(det).__name__}")
             if det.mask.shape != shape:
@@ -177,16 +195,30 @@ class ArtifactsMapper:
                     raise InputError(msg)
                 log.warning("skipping %s", msg)
                 self.stats.invalid_detections += 1
+                outcomes[i] = "invalid"
                 continue
-            good.append(det)
+            good.append((i, det))
         self.stats.detections += len(good)
         return good
 
-    def _wanted(self, detections: list[Detection]) -> list[Detection]:
-        """The runtime class filter and the score threshold."""
-        scored = [d for d in detections if d.score >= self.params.min_score]
+    def _wanted(
+        self, detections: list[tuple[int, Detection]], outcomes: list[str]
+    ) -> list[tuple[int, Detection]]:
+        """The score threshold and the runtime class filter."""
+        scored = []
+        for i, d in detections:
+            if d.score >= self.params.min_score:
+                scored.append((i, d))
+            else:
+                outcomes[i] = "low_score"
         self.stats.filtered_score += len(detections) - len(scored)
-        wanted = self.class_filter.apply(scored)
+        kept = {id(d) for d in self.class_filter.apply([d for _, d in scored])}
+        wanted = []
+        for i, d in scored:
+            if id(d) in kept:
+                wanted.append((i, d))
+            else:
+                outcomes[i] = "class_filtered"
         self.stats.filtered_class += len(scored) - len(wanted)
         return wanted
 
@@ -236,6 +268,7 @@ class ArtifactsMapper:
         x_l: CentroidEstimate | None,
         T_map_base: np.ndarray,
         partial: bool = False,
+        detection_index: int = -1,
     ) -> Observation:
         T = frame.T_map_camera
         centroid = fused.centroid
@@ -256,6 +289,7 @@ class ArtifactsMapper:
             camera_centroid=None if x_c is None else transform_point(T, x_c.centroid),
             lidar_centroid=None if x_l is None else transform_point(T, x_l.centroid),
             partial=partial,
+            detection_index=detection_index,
         )
 
     # ------------------------------------------------------------------ class filter

@@ -370,6 +370,8 @@ class Observation:
         camera_centroid, lidar_centroid: the per-sensor estimates in the map frame, when valid.
         partial: the mask was cut by the image border (a partial view); such an
             observation may update an artifact but never creates one.
+        detection_index: the index of the detection it came from in the list given to
+            ``process`` (-1 when it was not made by ``process``).
     """
 
     class_name: str
@@ -383,6 +385,7 @@ class Observation:
     camera_centroid: FloatArray | None = None
     lidar_centroid: FloatArray | None = None
     partial: bool = False
+    detection_index: int = -1
 
 
 @dataclass(frozen=True, slots=True, eq=False)
