@@ -18,6 +18,7 @@ SECTIONS = {
     "depth_cluster": params.DepthClusterParams,
     "camera": params.CameraCentroidParams,
     "lidar": params.LidarCentroidParams,
+    "ground": params.GroundParams,
     "fusion": params.FusionParams,
     "manager": params.ManagerParams,
     "mapper": params.MapperParams,

@@ -19,6 +19,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from artmap.cli.main import main
+from artmap.config import ArtmapConfig
 from artmap.core.params import LIMITS
 
 #: exit codes of README "Errors" and ``artmap.cli.main.main``
@@ -84,7 +85,7 @@ def config_dicts() -> st.SearchStrategy[dict[str, Any]]:
     sections = {
         name: st.dictionaries(st.sampled_from(sorted(fields)), VALUES, max_size=3)
         for name, fields in LIMITS.items()
-        if name not in ("depth_cluster", "mapper")
+        if name in ArtmapConfig.model_fields  # camera, lidar, fusion, manager
     }
     top = st.fixed_dictionaries(
         {},
