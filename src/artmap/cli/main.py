@@ -205,21 +205,37 @@ def _progress() -> Progress:
 
 
 @app.command()
-def show(path: Annotated[Path, typer.Argument(help="An artifacts map YAML.")]) -> None:
-    """Print the artifacts of a saved map."""
+def show(
+    path: Annotated[Path, typer.Argument(help="An artifacts map YAML.")],
+    limit: Annotated[
+        int, typer.Option("--limit", "-n", min=0, help="Show the first N artifacts (by id).")
+    ] = 100,
+    show_all: Annotated[bool, typer.Option("--all", help="Show every artifact.")] = False,
+) -> None:
+    """Print the artifacts of a saved map (a count per class, then the first --limit rows)."""
     from artmap.io.map_yaml import load_map
 
     m = load_map(path)
-    table = Table(
-        title=f"{path} — {len(m.artifacts)} artifacts, frame '{m.frame_id}', {m.generator}"
-    )
+    n = len(m.artifacts)
+    rows = m.artifacts if show_all else m.artifacts[:limit]
+    title = f"{path} — {n} artifacts, frame '{m.frame_id}', {m.generator}"
+    if len(rows) < n:
+        by_class = Table(title=title)
+        by_class.add_column("class")
+        by_class.add_column("artifacts", justify="right")
+        for name, count in m.by_class().items():
+            by_class.add_row(escape(name), str(count))
+        console.print(by_class)
+        title = f"the first {len(rows)} of {n} artifacts (--limit N or --all for more)"
+    table = Table(title=title)
     for col in ("id", "class", "x", "y", "z", "radius", "φ [deg]", "obs", "sensors"):
         table.add_column(col, justify="right" if col not in ("class", "sensors") else "left")
-    for a in m.artifacts:
+    for a in rows:
         x, y, z = (float(v) for v in a.position)
         table.add_row(
-            str(a.id), a.class_name, f"{x:.2f}", f"{y:.2f}", f"{z:.2f}", f"{a.radius:.2f}",
-            f"{math.degrees(a.view_angle):.0f}", str(a.observations), ",".join(a.sensors),
+            str(a.id), escape(a.class_name), f"{x:.2f}", f"{y:.2f}", f"{z:.2f}",
+            f"{a.radius:.2f}", f"{math.degrees(a.view_angle):.0f}", str(a.observations),
+            ",".join(a.sensors),
         )  # fmt: skip
     console.print(table)
     if m.tombstones:

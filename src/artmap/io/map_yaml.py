@@ -11,10 +11,9 @@ used when PyYAML has them.
 
 from __future__ import annotations
 
-import math
 import re
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 import yaml
@@ -24,7 +23,8 @@ from artmap.core.artifact_map import SCHEMA_VERSION, ArtifactMap, Tombstone
 from artmap.core.types import Artifact, Sensor
 from artmap.errors import MapFormatError
 from artmap.io.atomic import atomic_write_text
-from artmap.io.yamlfile import SAFE_LOADER, read_yaml_file
+from artmap.io.map_text import dump_entries, parse_map_text
+from artmap.io.yamlfile import SAFE_LOADER, parse_yaml_text, read_text_file
 
 _SENSORS = {s.value for s in Sensor}
 
@@ -57,22 +57,9 @@ def _clean(v: Any) -> Any:
 
 
 class _Strict(BaseModel):
-    """Unknown keys are errors; every text field is checked, every float must be finite."""
+    """Unknown keys are errors and floats must be finite (text fields: :func:`text_problem`)."""
 
-    model_config = ConfigDict(extra="forbid", strict=False)
-
-    @field_validator("*", mode="before")
-    @classmethod
-    def _text(cls, v: Any) -> Any:
-        return _clean(v)
-
-    @field_validator("*")
-    @classmethod
-    def _finite_floats(cls, v: Any) -> Any:
-        for x in v if isinstance(v, tuple) else (v,):
-            if isinstance(x, float) and not math.isfinite(x):
-                raise ValueError("must be finite")
-        return v
+    model_config = ConfigDict(extra="forbid", strict=False, allow_inf_nan=False)
 
 
 class _ArtifactEntry(_Strict):
@@ -85,16 +72,19 @@ class _ArtifactEntry(_Strict):
     observations: int = Field(ge=1)
     first_seen: int
     last_seen: int
-    sensors: dict[str, int] = Field(default_factory=dict)
+    sensors: dict[str, Annotated[int, Field(ge=0)]] = Field(default_factory=dict)
+
+    @field_validator("class_", mode="before")
+    @classmethod
+    def _text(cls, v: Any) -> Any:
+        return _clean(v)
 
     @field_validator("sensors")
     @classmethod
     def _known_sensors(cls, v: dict[str, int]) -> dict[str, int]:
-        unknown = set(v) - _SENSORS
+        unknown = v.keys() - _SENSORS
         if unknown:
             raise ValueError(f"unknown sensor(s) {sorted(unknown)}; expected {sorted(_SENSORS)}")
-        if any(n < 0 for n in v.values()):
-            raise ValueError("counts must be >= 0")
         return v
 
 
@@ -107,6 +97,11 @@ class _TombstoneEntry(_Strict):
     deleted_by: str = ""
     reason: str = ""
 
+    @field_validator("class_", "deleted_at", "deleted_by", "reason", mode="before")
+    @classmethod
+    def _text(cls, v: Any) -> Any:
+        return _clean(v)
+
 
 class _MapFile(_Strict):
     artmap_map: Literal[1] = Field(description="schema version")
@@ -116,6 +111,11 @@ class _MapFile(_Strict):
     config: dict[str, Any] | None = None
     artifacts: list[_ArtifactEntry] = Field(default_factory=list)
     tombstones: list[_TombstoneEntry] = Field(default_factory=list)
+
+    @field_validator("frame_id", "created", "generator", mode="before")
+    @classmethod
+    def _text(cls, v: Any) -> Any:
+        return _clean(v)
 
 
 # ---------------------------------------------------------------------------- to / from data
@@ -166,11 +166,12 @@ def tombstone_to_dict(t: Tombstone) -> dict[str, Any]:
 def map_from_dict(data: Any, source: str = "<data>") -> ArtifactMap:
     """Validate file-schema data into an :class:`ArtifactMap`; raises :class:`MapFormatError`."""
     f = _validated(data, source)
+    positions = np.array([a.position for a in f.artifacts], dtype=np.float64).reshape(-1, 3)
     artifacts = tuple(
         Artifact(
             id=a.id,
             class_name=a.class_,
-            position=np.array(a.position, dtype=np.float64),
+            position=positions[i],  # rows of one array: one allocation for the whole map
             radius=a.radius,
             view_angle=a.view_angle,
             variance=a.variance,
@@ -180,7 +181,7 @@ def map_from_dict(data: Any, source: str = "<data>") -> ArtifactMap:
             stable=True,
             sensor_counts=dict(a.sensors),
         )
-        for a in f.artifacts
+        for i, a in enumerate(f.artifacts)
     )
     tombstones = tuple(
         Tombstone(t.id, t.class_, t.position, t.radius, t.deleted_at, t.deleted_by, t.reason)
@@ -254,21 +255,42 @@ _Dumper.add_representer(list, _represent_list)
 _HEADER = "# artmap artifacts map; schema: docs/map_format.md\n"
 
 
+def _yaml(data: dict[str, Any]) -> str:
+    return yaml.dump(data, Dumper=_Dumper, sort_keys=False, allow_unicode=True)
+
+
 def _dump(data: dict[str, Any]) -> str:
-    return _HEADER + yaml.dump(data, Dumper=_Dumper, sort_keys=False, allow_unicode=True)
+    """The file text: PyYAML for the header, :mod:`artmap.io.map_text` for the entry lists."""
+    lists = ("artifacts", "tombstones")
+    parts = [_HEADER, _yaml({k: v for k, v in data.items() if k not in lists})]
+    for key in lists:
+        if key in data:
+            text = dump_entries(key, data[key], _Dumper)
+            if text is None:  # not the plain schema data: PyYAML writes it all
+                return _HEADER + _yaml(data)
+            parts.append(text)
+    return "".join(parts)
 
 
-def dumps_map(m: ArtifactMap) -> str:
-    """The YAML text of a map (not validated: see :func:`save_map`)."""
-    return _dump(map_to_dict(m))
+def dumps_map(m: ArtifactMap, source: str = "map") -> str:
+    """The YAML text of a map, validated as :func:`load_map` validates a file.
+
+    Raises:
+        MapFormatError: the text would not load back (``source`` names it in the message).
+    """
+    data = map_to_dict(m)
+    _validated(data, source)
+    return _dump(data)
 
 
 def loads_map(text: str, source: str = "<string>") -> ArtifactMap:
     """Parse YAML text (safe loader) into a map; raises :class:`MapFormatError`."""
-    try:
-        data = yaml.load(text, Loader=SAFE_LOADER)
-    except yaml.YAMLError as exc:
-        raise MapFormatError(f"{source}: not valid YAML: {exc}") from None
+    data = parse_map_text(text, SAFE_LOADER)
+    if data is None:
+        try:
+            data = yaml.load(text, Loader=SAFE_LOADER)
+        except yaml.YAMLError as exc:
+            raise MapFormatError(f"{source}: not valid YAML: {exc}") from None
     return map_from_dict(data, source)
 
 
@@ -280,11 +302,13 @@ def save_map(m: ArtifactMap, path: str | Path, *, backup: bool = False) -> Path:
             field with a control character, ...): nothing is written and the
             previous file is kept.
     """
-    data = map_to_dict(m)
-    _validated(data, f"refusing to save {path}")
-    return atomic_write_text(path, _dump(data), backup=backup)
+    return atomic_write_text(path, dumps_map(m, f"refusing to save {path}"), backup=backup)
 
 
 def load_map(path: str | Path) -> ArtifactMap:
     """Read and validate a map file; raises :class:`MapFormatError` naming the bad field."""
-    return map_from_dict(read_yaml_file(path, MapFormatError, "map"), str(path))
+    text = read_text_file(path, MapFormatError, "map")
+    data = parse_map_text(text, SAFE_LOADER)
+    if data is None:  # not the layout artmap writes (e.g. edited by hand): the YAML loader
+        data = parse_yaml_text(text, MapFormatError, f"map {Path(path)}")
+    return map_from_dict(data, str(path))
