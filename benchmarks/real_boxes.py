@@ -15,7 +15,7 @@ It prints, per method and mask: how many centroids lie inside the ground-truth b
 objects with no estimate, split by class and by range band; and draws the frames with the
 projected boxes and each method's centroid (``--plot DIR``).
 
-    python benchmarks/real_boxes.py [--data ../shared/data/real-lidar-boxes] [--plot docs/img]
+    python benchmarks/real_boxes.py [--data ../shared/data/real-lidar-boxes] [--plot OUT_DIR]
         [--config CONFIG.yaml] [--json out.json]
 """
 
@@ -202,9 +202,12 @@ def plot(data: Path, results: list[Result], out: Path) -> Path:
     import matplotlib.pyplot as plt
 
     frames = sorted(data.glob("kitti-*"))
-    fig, axes = plt.subplots(len(frames), 1, figsize=(12, 1.9 * len(frames)))
+    rows = (len(frames) + 1) // 2
+    fig, axes = plt.subplots(rows, 2, figsize=(16, 2.6 * rows))
     colours = {"artmap": "#e41a1c", "median": "#377eb8", "mean": "#ffbf00"}
-    for ax, folder in zip(np.atleast_1d(axes), frames, strict=True):
+    for ax in np.ravel(axes)[len(frames) :]:
+        ax.axis("off")
+    for ax, folder in zip(np.ravel(axes), frames, strict=False):
         fr = read_frame(folder)
         ax.imshow(fr.image)
         P2, T = fr.calib.P2, fr.calib.T_rect_velo
@@ -254,8 +257,8 @@ def plot(data: Path, results: list[Result], out: Path) -> Path:
     )
     fig.tight_layout(rect=(0, 0.03, 1, 0.98))
     out.mkdir(parents=True, exist_ok=True)
-    path = out / "real_boxes.png"
-    fig.savefig(path, dpi=90)
+    path = out / "real_boxes.jpg"
+    fig.savefig(path, dpi=72, pil_kwargs={"quality": 80})
     return path
 
 
@@ -265,7 +268,7 @@ def main() -> int:
     ap.add_argument("--data", type=Path, default=DEFAULT_DATA)
     ap.add_argument("--config", type=Path, help="artmap config YAML (default: the defaults)")
     ap.add_argument("--margin", type=float, default=0.0, help="grow the boxes by this [m]")
-    ap.add_argument("--plot", type=Path, help="write real_boxes.png into this folder")
+    ap.add_argument("--plot", type=Path, help="write real_boxes.jpg into this folder")
     ap.add_argument("--json", type=Path, help="write every result as JSON")
     ARGS = ap.parse_args()
     if not ARGS.data.is_dir():
