@@ -39,3 +39,41 @@ def test_live_mapper_maps_and_saves(tmp_path: Path) -> None:
     m = load_map(path)
     assert m.artifacts and m.frame_id == "map"
     assert live.shutdown() == path  # idempotent
+
+
+def test_live_final_save_failure_is_one_error_naming_the_checkpoint(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import artmap.mapper
+    from artmap.errors import ArtmapError
+
+    monkeypatch.setattr(artmap.mapper, "CHECKPOINT_MAX_SHARE", 0.0)  # exactly by frames
+
+    out = tmp_path / "a.yaml"
+    params = NodeParams(segmenter="instance-ids", output=str(out), checkpoint_every_s=1e9,
+                        checkpoint_every_frames=1)  # fmt: skip
+    live = LiveMapper(params, segmenter=InstanceIdSegmenter())
+    for r in render(4):
+        msgs = frame_messages(r)
+        live.add_tf(msgs["tf_static"], static=True)
+        live.add_tf(msgs["tf"])
+        live.set_camera_info(msgs["camera_info"])
+        live.set_labels(msgs["labels"].data)
+        processed = live.processed
+        live.submit(msgs["ids"], msgs["depth"], msgs["lidar"])
+        deadline = time.time() + 30  # one frame at a time: no drops
+        while live.processed == processed and time.time() < deadline:
+            time.sleep(0.01)
+    assert live.processed == 4 and live.mapper.last_checkpoint == out
+
+    def disk_full(path: object) -> Path:
+        raise OSError(28, "No space left on device")
+
+    live.mapper.save = disk_full  # type: ignore[method-assign]
+    with pytest.raises(ArtmapError) as info:
+        live.shutdown()
+    assert str(info.value) == (
+        f"cannot save the map to {out}: No space left on device; "
+        f"the last good checkpoint (4 frames) is {out}"
+    )
+    load_map(out)  # the checkpoint is intact

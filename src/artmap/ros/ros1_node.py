@@ -9,7 +9,7 @@ at ``~markers_rate_hz``. ``~set_classes`` (std_msgs/String, comma-separated,
 empty = all) and the ``~reload_classes`` service (std_srvs/Trigger, reads the
 ``~classes`` parameter) change the class filter at run time; ``~save``
 (std_srvs/Trigger) writes the map now. Checkpoints every
-``~checkpoint_every_s``; the map is saved to ``~output`` on shutdown
+``~checkpoint_every_s`` or ``~checkpoint_every_frames``; the map is saved to ``~output`` on shutdown
 (SIGINT/SIGTERM). Parameters: docs/ros.md. With ``~interactive_markers`` (default
 true) the stable artifacts are also served as Rviz interactive markers on
 ``~artifacts`` with a right-click menu Go To / Delete / Relabel (docs/ui.md).
@@ -22,6 +22,7 @@ import sys
 from dataclasses import fields
 from typing import Any
 
+from artmap.errors import ArtmapError
 from artmap.ros._env import import_rospy
 from artmap.ros.live import NodeParams
 from artmap.ros.live_edit import EditableLiveMapper
@@ -123,7 +124,10 @@ def main(argv: list[str] | None = None) -> int:
         return TriggerResponse(success=True, message=f"classes: {value or 'all'}")
 
     def save(_req: Any) -> Any:
-        return TriggerResponse(success=True, message=str(live.save()))
+        try:
+            return TriggerResponse(success=True, message=str(live.save()))
+        except (OSError, ArtmapError) as exc:  # e.g. a full disk: the service says so
+            return TriggerResponse(success=False, message=f"cannot save: {exc}")
 
     rospy.Service("~reload_classes", Trigger, reload_classes)
     rospy.Service("~save", Trigger, save)
@@ -133,7 +137,11 @@ def main(argv: list[str] | None = None) -> int:
                     lambda _e: markers_server.refresh())  # fmt: skip
 
     def on_shutdown() -> None:
-        path = live.shutdown()
+        try:
+            path = live.shutdown()
+        except ArtmapError as exc:  # one line naming the last good checkpoint
+            rospy.logerr("artmap: %s", exc)
+            return
         with contextlib.suppress(Exception):  # the final map, if the publisher still works
             publish()
         rospy.loginfo(
