@@ -33,8 +33,13 @@ def test_simulate_checkpoints_every_n_frames(
 
 
 def test_kill_9_during_simulate_keeps_the_map(
-    tiny_world_file: Path, small_profile_file: Path, tmp_path: Path
+    tiny_world_data: dict, small_profile_file: Path, tmp_path: Path
 ) -> None:
+    import yaml
+
+    tiny_world_data["path"]["waypoints"] *= 10  # ten laps: checkpoints long before the end
+    tiny_world_file = tmp_path / "long.yaml"
+    tiny_world_file.write_text(yaml.safe_dump(tiny_world_data, sort_keys=False))
     out = tmp_path / "sim"
     path = out / "artifacts.yaml"
 

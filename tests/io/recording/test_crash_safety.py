@@ -143,6 +143,7 @@ def test_kill_9_keeps_the_checkpoint_and_leaves_nothing_behind(
     out = tmp_path / "out"
     proc = _artmap_map(long_recording, out, "--checkpoint-frames", "4")
     kill_9_when(proc, lambda: _checkpointed_artifacts(out / "artifacts.yaml") > 0)
+    assert not (out / "run.json").exists()  # killed before the run's own outputs
     killed = load_map(out / "artifacts.yaml")
     assert len(killed.artifacts) > 0
     leftovers = list(out.glob(".artmap-*"))
