@@ -68,9 +68,7 @@ class Mapper(ArtifactsMapper):
 
         return save_map(self.to_map(), path)
 
-    def checkpoint(
-        self, path: str | Path, every_s: float, every_frames: int | None = None
-    ) -> bool:
+    def checkpoint(self, path: str | Path, every_s: float, every_frames: int | None = None) -> bool:
         """Save to ``path`` when ``every_s`` seconds or ``every_frames`` frames passed.
 
         Frames count processed and skipped frames alike. A checkpoint is never
@@ -122,5 +120,6 @@ def _cause(exc: BaseException) -> str:
     if isinstance(exc, OSError) and exc.strerror:
         return exc.strerror + (f": {exc.filename}" if exc.filename else "")
     return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+
 
 __all__ = ["Artifact", "ArtifactMap", "Mapper", "MapperStats"]
