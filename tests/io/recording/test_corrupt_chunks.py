@@ -115,3 +115,33 @@ def test_cli_warns_with_counts_and_strict_fails(
     err = " ".join(capsys.readouterr().err.split())
     assert "chunks corrupt" in err and "(--strict)" in err and "Traceback" not in err
     assert (tmp_path / "strict" / "artifacts.yaml").is_file()  # the rest is still saved
+
+
+def test_zstd_ros2_mcap_folder(tmp_path: Path) -> None:
+    """A ROS 2 bag folder, MCAP storage, zstd chunks (as rosbag2 writes them), CRCs added."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    folder = tmp_path / "bag"
+    w = Writer(folder, version=8, storage_plugin=StoragePlugin.MCAP)
+    w.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+    w.open()
+    conn = w.add_connection("/s", "std_msgs/msg/String", typestore=ts)
+    rng = np.random.default_rng(0)
+    for i in range(3000):  # 1.2 kB of hex each: several 1 MiB chunks
+        msg = ts.types["std_msgs/msg/String"](data=rng.bytes(600).hex())
+        w.write(conn, i, ts.serialize_cdr(msg, "std_msgs/msg/String"))
+    w.close()
+    (file,) = folder.glob("*.mcap")
+    chunks = _mcap_chunks(file)
+    assert add_mcap_crcs(file) == len(chunks) > 2
+    mid = chunks[len(chunks) // 2]
+    _corrupt(file, file, mid[0] + mid[1] // 2, 1000)  # inside one compressed chunk
+    r = open_recording(folder)
+    report = r.chunk_report
+    got = sum(1 for _ in r.messages(["/s"]))
+    r.close()
+    assert (report.corrupt, report.messages_lost) == (1, mid[2]["/s"])
+    assert got == 3000 - mid[2]["/s"]

@@ -66,17 +66,12 @@ class _Damaged(Exception):
 
 
 def _decompress(data: bytes, compression: str, size: int) -> bytes:
-    if compression == "":
-        return data
-    if compression == "zstd":
-        import zstandard
+    """A chunk's records, decompressed the way ``rosbags`` reads them ('', lz4, zstd)."""
+    from rosbags.rosbag2.storage_mcap import DECOMPRESSORS
 
-        return bytes(zstandard.ZstdDecompressor().decompress(data, max_output_size=size))
-    if compression == "lz4":
-        import lz4.frame
-
-        return bytes(lz4.frame.decompress(data))
-    raise _Damaged(f"unknown chunk compression {compression!r}")
+    if compression not in DECOMPRESSORS:
+        raise _Damaged(f"unknown chunk compression {compression!r}")
+    return bytes(DECOMPRESSORS[compression](data, size))
 
 
 def _mcap_records(raw: bytes) -> dict[int, int]:
