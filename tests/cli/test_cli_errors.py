@@ -128,3 +128,24 @@ def test_error_line_keeps_square_brackets(tmp_path: Path, capsys) -> None:  # ty
     assert main(["config", "check", str(bad)]) == 3
     (line,) = error_lines(capsys.readouterr().err)
     assert f"{bad}" in line and "min_c" in line
+
+
+def test_the_root_help_documents_the_exit_codes(capsys) -> None:  # type: ignore[no-untyped-def]
+    from artmap.errors import ConfigError, MapFormatError, OutputError
+
+    assert main(["--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert f"{ConfigError.exit_code} config, {MapFormatError.exit_code} map file" in text
+    assert f"{OutputError.exit_code} an output that cannot be written" in text
+    assert "130 interrupted" in text
+
+
+def test_ctrl_c_is_exit_130_without_a_traceback(tmp_path: Path, monkeypatch, capsys) -> None:  # type: ignore[no-untyped-def]
+    import artmap.io.map_yaml
+
+    def interrupted(path):  # type: ignore[no-untyped-def]
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(artmap.io.map_yaml, "load_map", interrupted)
+    assert main(["show", str(tmp_path / "m.yaml")]) == 130
+    assert "Traceback" not in capsys.readouterr().err

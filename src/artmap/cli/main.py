@@ -38,6 +38,9 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
     rich_markup_mode=None,  # help texts hold "[m]", "[s]", "[map]": not markup
+    epilog="Errors are one line and an exit code: 2 usage error or bad input, 3 config, "
+    "4 map file, 5 estimation, 6 dependency, 7 perception / recording / simulation, "
+    "8 evaluation, 9 an output that cannot be written (or another I/O error), 130 interrupted.",
 )
 config_app = typer.Typer(
     help="Show and check configurations.", no_args_is_help=True, rich_markup_mode=None
