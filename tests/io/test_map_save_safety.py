@@ -182,3 +182,14 @@ def test_read_only_folder_keeps_the_old_map(saved: tuple[Path, bytes]) -> None:
     finally:
         path.parent.chmod(0o755)
     assert_untouched(path, before)
+
+
+def test_broken_yaml_text_is_one_line() -> None:
+    from artmap.io.map_yaml import loads_map
+
+    with pytest.raises(MapFormatError) as exc:
+        loads_map("artmap_map: 1\nframe_id: [x\n", "m.yaml")
+    assert str(exc.value) == (
+        "m.yaml: not valid YAML: did not find expected ',' or ']' at line 3, column 1"
+        " (while parsing a flow sequence)"
+    )

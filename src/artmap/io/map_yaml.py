@@ -24,7 +24,7 @@ from artmap.core.types import Artifact, Sensor
 from artmap.errors import MapFormatError
 from artmap.io.atomic import atomic_write_text
 from artmap.io.map_text import dump_entries, parse_map_text
-from artmap.io.yamlfile import SAFE_LOADER, parse_yaml_text, read_text_file
+from artmap.io.yamlfile import SAFE_LOADER, parse_yaml_text, read_text_file, yaml_problem
 
 _SENSORS = {s.value for s in Sensor}
 
@@ -290,7 +290,7 @@ def loads_map(text: str, source: str = "<string>") -> ArtifactMap:
         try:
             data = yaml.load(text, Loader=SAFE_LOADER)
         except yaml.YAMLError as exc:
-            raise MapFormatError(f"{source}: not valid YAML: {exc}") from None
+            raise MapFormatError(f"{source}: not valid YAML: {yaml_problem(exc)}") from None
     return map_from_dict(data, source)
 
 
