@@ -189,7 +189,6 @@ def test_broken_yaml_text_is_one_line() -> None:
 
     with pytest.raises(MapFormatError) as exc:
         loads_map("artmap_map: 1\nframe_id: [x\n", "m.yaml")
-    assert str(exc.value) == (
-        "m.yaml: not valid YAML: did not find expected ',' or ']' at line 3, column 1"
-        " (while parsing a flow sequence)"
-    )
+    msg = str(exc.value)  # libyaml: "did not find expected ',' or ']' at line 3, column 1 (...)"
+    assert msg.startswith("m.yaml: not valid YAML: ") and "at line 3, column 1" in msg
+    assert "\n" not in msg
