@@ -16,6 +16,9 @@ per minute at 15 frames/s, and the top tracemalloc growth sites.
 artifact (``artmap.core.manager.COVISIBILITY_STAMPS``), i.e. the behaviour
 before the cap, for a before/after comparison.
 
+``--tf``: instead, the TF buffer of ``artmap map`` over one simulated hour of
+100 Hz ``odom -> base_link``, with the default 60 s cache and with it off.
+
 ``--ui``: instead, the UI server's RSS before and after one 200 MiB request
 body, with the default 1 MiB body limit and with the limit off
 (``--ui-limit 0``).
@@ -107,6 +110,26 @@ def run(n_frames: int, every: int, loop: int, cap: int | None) -> dict[str, floa
     return per_k
 
 
+def tf_hour(cache_s: float | None, hz: float = 100.0, hours: float = 1.0) -> None:
+    """Traced memory of a TfBuffer fed ``hours`` of one ``hz`` transform, sampled each 10 min."""
+    from artmap.io.recording.tf import TfBuffer
+
+    tf = TfBuffer(max_extrapolation_s=0.05, cache_s=cache_s)
+    T = np.eye(4)
+    n = int(hours * 3600 * hz)
+    step = int(600 * hz)
+    tracemalloc.start()
+    marks = []
+    for i in range(n):
+        T[0, 3] = i * 1e-3
+        tf.set_transform("odom", "base_link", int(i * 1e9 / hz), T)
+        if (i + 1) % step == 0:
+            marks.append(tracemalloc.get_traced_memory()[0] / 2**20)
+    tracemalloc.stop()
+    print(f"TF cache {cache_s} s, {hz:.0f} Hz: MiB every 10 min: "
+          + ", ".join(f"{m:.1f}" for m in marks))  # fmt: skip
+
+
 def ui_body(limit: int, mib: int = 200, port: int = 8799) -> None:
     """RSS of an ``artmap ui`` server (a subprocess) before and after a ``mib`` MiB body."""
     import subprocess
@@ -162,10 +185,17 @@ def main(argv: list[str] | None = None) -> int:
                     help="co-visibility stamps kept per artifact (0: no cap; default: artmap's)")  # fmt: skip
     ap.add_argument("--quick", action="store_true", help="2000 frames, blocks of 250")
     ap.add_argument("--ui", action="store_true", help="the UI server and a 200 MiB body")
+    ap.add_argument("--tf", action="store_true", help="the TF buffer over one hour")
     ap.add_argument("--ui-limit", type=int, default=1 << 20, help="body limit [bytes]; 0: off")
     args = ap.parse_args(argv)
     if args.ui:
         ui_body(args.ui_limit)
+        return 0
+    if args.tf:
+        from artmap.io.recording.config import SyncConfig
+
+        tf_hour(SyncConfig().tf_cache_s)
+        tf_hour(None)
         return 0
     if args.quick:
         args.frames, args.every = 2000, 250

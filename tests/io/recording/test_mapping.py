@@ -139,6 +139,17 @@ def test_corruption_midway_skips_the_chunk_and_maps_the_rest(
     assert len(load_map(tmp_path / "a.yaml").artifacts) == len(res.artifacts) > 0
 
 
+def test_tf_cache_just_over_the_lookahead_maps_the_same(
+    ros1_bag: Path, direct_artifacts: list, tmp_path: Path
+) -> None:
+    # 14 frames 0.1 s apart; TF older than 1.1 s behind the newest is dropped while reading,
+    # and lookups trail the newest message by at most the 1 s lookahead: nothing is missed
+    cfg = RecordingConfig.model_validate({"sync": {"tf_cache_s": 1.1}})
+    res = _map(ros1_bag, tmp_path / "a.yaml", recording=cfg)
+    assert res.progress.processed == 14 and not res.progress.skipped
+    _same(direct_artifacts, res.artifacts)
+
+
 def test_max_frames(ros1_bag: Path, tmp_path: Path) -> None:
     res = _map(ros1_bag, tmp_path / "a.yaml", max_frames=3)
     assert res.progress.images == 3 and res.progress.processed == 3

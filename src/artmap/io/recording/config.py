@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from artmap.io.recording.errors import RecordingError
 
@@ -58,6 +58,24 @@ class SyncConfig(_Model):
     motion_compensation: bool = Field(
         True, description="use T_camera(t_image)_lidar(t_scan) through the map frame"
     )
+    tf_cache_s: float | None = Field(
+        60.0,
+        gt=0.0,
+        description="keep TF samples this long behind the newest (memory stays flat on long "
+        "recordings: ~340 bytes per sample); must exceed lookahead_s + tf_extrapolation_s; "
+        "None: keep all",
+    )
+
+    @model_validator(mode="after")
+    def _cache_covers_lookahead(self) -> SyncConfig:
+        if self.tf_cache_s is not None and self.tf_cache_s <= (
+            self.lookahead_s + self.tf_extrapolation_s
+        ):
+            raise ValueError(
+                f"sync.tf_cache_s ({self.tf_cache_s}) must exceed lookahead_s + "
+                f"tf_extrapolation_s ({self.lookahead_s + self.tf_extrapolation_s})"
+            )
+        return self
 
 
 class RecordingConfig(_Model):

@@ -298,7 +298,7 @@ def _run(
     max_frames: int | None,
     t0: float,
 ) -> MapResult:
-    tf = TfBuffer(max_extrapolation_s=cfg.sync.tf_extrapolation_s)
+    tf = TfBuffer(max_extrapolation_s=cfg.sync.tf_extrapolation_s, cache_s=cfg.sync.tf_cache_s)
     builder = FrameBuilder(cfg, tf, intrinsics)
     anchor_topic = resolved.instance_ids if want_ids else resolved.rgb
     assert anchor_topic is not None
