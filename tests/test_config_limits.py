@@ -95,3 +95,24 @@ def test_config_check_refuses_window_1e20_in_one_line(tmp_path: Path) -> None:
     assert res.returncode == 3
     lines = [line for line in res.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and "manager.window: must be in [2, 10000]" in lines[0]
+
+
+@pytest.mark.parametrize(
+    ("data", "field"),
+    [
+        ({"sync": {"lookahead_s": 1e9}}, "sync.lookahead_s: Input should be less than or equal to 600"),
+        ({"sync": {"depth_tolerance_s": 11.0}}, "sync.depth_tolerance_s: Input should be less than or equal to 10"),
+        ({"depth_scale": float("inf")}, "depth_scale: Input should be a finite number"),
+        ({"markers_every_s": float("nan")}, "markers_every_s: Input should be a finite number"),
+        ({"checkpoint_every_frames": 10**10}, "checkpoint_every_frames: Input should be less than or equal to 1000000000"),
+    ],
+)  # fmt: skip
+def test_recording_config_numbers_have_ranges(data, field) -> None:  # type: ignore[no-untyped-def]
+    from artmap.io.recording.config import recording_config_from_dict
+    from artmap.io.recording.errors import RecordingError
+
+    with pytest.raises(RecordingError) as exc:
+        recording_config_from_dict(data, "rec.yaml")
+    assert str(exc.value).startswith("invalid recording config rec.yaml: ")
+    assert field in str(exc.value)
+    recording_config_from_dict({"checkpoint_every_s": 1e9}, "rec.yaml")  # "by frames only"

@@ -11,7 +11,9 @@ from artmap.io.recording.errors import RecordingError
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    # every number finite, each in a documented range (beyond it a run is broken, not slow:
+    # a lookahead of 1e9 s buffers the whole recording in memory)
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
 class TopicsConfig(_Model):
@@ -47,13 +49,20 @@ class FramesConfig(_Model):
 class SyncConfig(_Model):
     """Matching tolerances [s]."""
 
-    depth_tolerance_s: float = Field(0.02, ge=0.0, description="|t_depth - t_image| at most")
-    lidar_tolerance_s: float = Field(0.06, ge=0.0, description="|t_lidar - t_image| at most")
+    depth_tolerance_s: float = Field(
+        0.02, ge=0.0, le=10.0, description="|t_depth - t_image| at most"
+    )
+    lidar_tolerance_s: float = Field(
+        0.06, ge=0.0, le=10.0, description="|t_lidar - t_image| at most"
+    )
     tf_extrapolation_s: float = Field(
-        0.05, ge=0.0, description="TF lookups may pass the buffered span by this much"
+        0.05, ge=0.0, le=10.0, description="TF lookups may pass the buffered span by this much"
     )
     lookahead_s: float = Field(
-        1.0, ge=0.0, description="wait this long (recording time) for late partners and TF"
+        1.0,
+        ge=0.0,
+        le=600.0,
+        description="wait this long (recording time) for late partners and TF",
     )
     motion_compensation: bool = Field(
         True, description="use T_camera(t_image)_lidar(t_scan) through the map frame"
@@ -61,6 +70,7 @@ class SyncConfig(_Model):
     tf_cache_s: float | None = Field(
         60.0,
         gt=0.0,
+        le=1e6,
         description="keep TF samples this long behind the newest (memory stays flat on long "
         "recordings: ~340 bytes per sample); must exceed lookahead_s + tf_extrapolation_s; "
         "None: keep all",
@@ -84,15 +94,21 @@ class RecordingConfig(_Model):
     topics: TopicsConfig = Field(default_factory=TopicsConfig)
     frames: FramesConfig = Field(default_factory=FramesConfig)
     sync: SyncConfig = Field(default_factory=SyncConfig)
-    depth_scale: float = Field(0.001, gt=0.0, description="metres per unit of 16UC1 depth")
+    depth_scale: float = Field(0.001, gt=0.0, le=10.0, description="metres per unit of 16UC1 depth")
     checkpoint_every_s: float = Field(
-        10.0, gt=0.0, description="wall-clock checkpoint period: a kill loses at most this much"
+        10.0,
+        gt=0.0,
+        le=1e9,
+        description="wall-clock checkpoint period: a kill loses at most this much (1e9: never)",
     )
     checkpoint_every_frames: int | None = Field(
-        100, ge=1, description="also checkpoint after this many frames (None: by time only)"
+        100,
+        ge=1,
+        le=10**9,
+        description="also checkpoint after this many frames (None: by time only)",
     )
     markers_every_s: float = Field(
-        0.5, gt=0.0, description="recording-time period of the MarkerArray output"
+        0.5, gt=0.0, le=3600.0, description="recording-time period of the MarkerArray output"
     )
 
 
