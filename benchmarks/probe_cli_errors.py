@@ -3,7 +3,8 @@
 Runs every case below in a fresh interpreter (``python -m artmap.cli.main ...``) and sorts
 each outcome into one of:
 
-* ``one line``: exit code in the documented set and exactly one ``error:`` line;
+* ``one line``: exit code in the documented set and stderr one ``error:`` line (besides
+  log records and the progress bar);
 * ``traceback``: ``Traceback`` on stderr;
 * ``unclear``: an error exit without a traceback but not one ``error:`` line (or an
   undocumented exit code);
@@ -174,8 +175,20 @@ def classify(rc: int | None, stderr: str, argv: list[str]) -> str:
         return "traceback"
     if rc == 0:
         return "accepted"
-    lines = [ln for ln in stderr.splitlines() if ln.strip().startswith("error:")]
-    return "one line" if rc in DOCUMENTED and len(lines) == 1 else "unclear"
+    lines = message_lines(stderr)
+    one = len(lines) == 1 and lines[0].startswith("error:")
+    return "one line" if rc in DOCUMENTED and one else "unclear"
+
+
+def message_lines(stderr: str) -> list[str]:
+    """stderr without blank lines, log records (``WARNING name: ...``) and progress bars."""
+    keep = []
+    for line in stderr.splitlines():
+        s = line.strip()
+        if not s or "\u2501" in s or s.split(" ", 1)[0] in ("DEBUG", "INFO", "WARNING"):
+            continue
+        keep.append(s)
+    return keep
 
 
 def run_case(argv: list[str], env: dict[str, str], timeout: float) -> tuple[int | None, str, float]:
