@@ -40,13 +40,15 @@ def brute_counts(pts: np.ndarray, radius: float) -> tuple[np.ndarray, bool]:
         return (d2 <= r2).sum(1) - 1, tie
 
 
-def brute_voxels(pts: np.ndarray, voxel: float) -> np.ndarray:
-    """Voxel centroids by grouping the float voxel coordinates, lexicographic order."""
+def brute_voxels(pts: np.ndarray, voxel: float) -> tuple[np.ndarray, np.ndarray]:
+    """Voxel centroids by grouping the float voxel coordinates (lexicographic order), and
+    each voxel's largest coordinate magnitude (the scale of its rounding errors)."""
     origin = pts.min(axis=0) - voxel / 2
     cells = np.floor((pts - origin) * (1.0 / voxel))
     uniq, inv = np.unique(cells, axis=0, return_inverse=True)
     inv = inv.reshape(-1)
-    return np.array([pts[inv == k].mean(axis=0) for k in range(len(uniq))])
+    groups = [pts[inv == k] for k in range(len(uniq))]
+    return np.array([g.mean(axis=0) for g in groups]), np.array([np.abs(g).max() for g in groups])
 
 
 # --------------------------------------------------------------------------- regressions
@@ -171,10 +173,11 @@ def test_radius_counts_match_brute_force_for_wild_coordinates(
 @settings(max_examples=150, deadline=None)
 @given(pts=clouds(), voxel=st.floats(1e-3, 10.0))
 def test_voxel_grid_matches_brute_force_for_wild_coordinates(pts: np.ndarray, voxel: float) -> None:
-    expected = brute_voxels(pts, voxel)
+    expected, scale = brute_voxels(pts, voxel)
     got = voxel_downsample(pts, voxel)
     assert got.shape == expected.shape
-    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-9)
+    # a mean of up to ~100 points, summed in another order: errors of ~n ulps of the largest
+    assert (np.abs(got - expected) <= 1e-12 * scale[:, None] + 1e-12).all()
 
 
 @settings(max_examples=80, deadline=None)
