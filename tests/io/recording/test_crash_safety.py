@@ -18,6 +18,7 @@ from artmap.io.recording import (
     RecordingConfig,
     RecordingError,
     map_recording,
+    open_recording,
     write_recording,
 )
 from artmap.io.recording.writer import remove_stale_partials
@@ -153,5 +154,11 @@ def test_kill_9_keeps_the_checkpoint_and_leaves_nothing_behind(
     _, err = rerun.communicate()
     assert rerun.returncode == 0, err.decode()
     assert list(out.glob(".artmap-*")) == []
+    # the killed run's markers up to its last checkpoint were flushed, and are recovered
+    recovered = open_recording(out / "markers.recovered.mcap")
+    try:
+        assert recovered.topics()["/artmap/markers"].count > 0
+    finally:
+        recovered.close()
     assert list(out.glob(".*.tmp")) == []  # no atomic-write temporaries either
     assert (out / "markers.mcap").is_file()

@@ -22,6 +22,7 @@ without CRCs); artmap's own MCAP writer stores CRCs (:func:`add_mcap_crcs`).
 
 from __future__ import annotations
 
+import contextlib
 import struct
 import zlib
 from collections import defaultdict
@@ -184,6 +185,58 @@ def add_mcap_crcs(path: str | Path) -> int:
                     updated += 1
             fh.seek(body + length)
     return updated
+
+
+def _mcap_string(buf: bytes, pos: int) -> tuple[str, int]:
+    (n,) = _U32.unpack_from(buf, pos)
+    return buf[pos + 4 : pos + 4 + n].decode("utf-8"), pos + 4 + n
+
+
+def unfinished_mcap_messages(path: str | Path) -> tuple[dict[int, tuple[str, str]], list[tuple]]:
+    """The messages of an MCAP file whose writer was killed (no summary, maybe cut mid-chunk).
+
+    Reads the data section front to back and stops at the first record that is
+    cut off or does not parse. Returns ``({channel id: (topic, schema name)},
+    [(channel id, log time, data), ...])``.
+    """
+    raw = Path(path).read_bytes()
+    schemas: dict[int, str] = {}
+    channels: dict[int, tuple[str, str]] = {}
+    messages: list[tuple[int, int, bytes]] = []
+
+    def records(buf: bytes, pos: int, end: int) -> None:
+        while pos + 9 <= end:
+            op = buf[pos]
+            (length,) = _U64.unpack_from(buf, pos + 1)
+            body, pos = pos + 9, pos + 9 + length
+            if pos > end:
+                raise _Damaged("cut off")
+            if op == 0x03:  # schema: id, name, encoding, data
+                sid = buf[body] | buf[body + 1] << 8
+                schemas[sid] = _mcap_string(buf, body + 2)[0]
+            elif op == 0x04:  # channel: id, schema id, topic, ...
+                cid = buf[body] | buf[body + 1] << 8
+                sid = buf[body + 2] | buf[body + 3] << 8
+                channels[cid] = (_mcap_string(buf, body + 4)[0], schemas.get(sid, ""))
+            elif op == 0x05:  # message: channel, sequence, log time, publish time, data
+                cid = buf[body] | buf[body + 1] << 8
+                (log_time,) = _U64.unpack_from(buf, body + 6)
+                messages.append((cid, log_time, bytes(buf[body + 22 : pos])))
+            elif op == 0x06:  # chunk
+                _, _, size, crc = struct.unpack_from("<QQQI", buf, body)
+                compression, at = _mcap_string(buf, body + 28)
+                (csize,) = _U64.unpack_from(buf, at)
+                inner = _decompress(buf[at + 8 : at + 8 + csize], compression, size)
+                if len(inner) != size or (crc and zlib.crc32(inner) != crc):
+                    raise _Damaged("bad chunk")
+                records(inner, 0, len(inner))
+            elif op == 0x0F:  # data end
+                return
+
+    if raw[:8] == b"\x89MCAP0\r\n":  # everything before the first damaged record is kept
+        with contextlib.suppress(_Damaged, struct.error, ValueError, RuntimeError, IndexError):
+            records(raw, 8, len(raw))
+    return channels, messages
 
 
 # ---------------------------------------------------------------------------- ROS 1

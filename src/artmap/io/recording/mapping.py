@@ -219,6 +219,14 @@ class _MarkerOutput:
         values = {"markers": [marker_values(s, self.frame_id, stamp) for s in specs]}
         self._writer.write("/artmap/markers", MARKER_ARRAY, stamp, values)
 
+    def flush(self) -> None:
+        if self._writer is None:
+            return
+        try:
+            self._writer.flush()
+        except OSError as exc:
+            log.warning("cannot flush the markers %s: %s", self.path, exc)
+
     def due(self, stamp: int, every_ns: int) -> bool:
         return self._writer is not None and (self._last is None or stamp - self._last >= every_ns)
 
@@ -356,7 +364,8 @@ def _run(
         prog.artifacts = len(stable)
         if out.due(stamp, every_ns):
             out.write(stamp, stable, mapper.temporary_artifacts())
-        mapper.checkpoint(out_map, cfg.checkpoint_every_s, cfg.checkpoint_every_frames)
+        if mapper.checkpoint(out_map, cfg.checkpoint_every_s, cfg.checkpoint_every_frames):
+            out.flush()  # the markers so far reach the disk too (recovered after a kill)
         if progress_cb is not None:
             progress_cb(prog)
 

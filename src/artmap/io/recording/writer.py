@@ -63,8 +63,10 @@ def remove_stale_partials(folder: str | Path) -> list[Path]:
 
     A folder counts as stale when the process id in its name is not running,
     or, for folders named before ids were added (``.artmap-XXXX``), when it
-    holds only an unfinished ``bag/`` and is over an hour old. Returns what
-    was removed (each logged as a warning).
+    holds only an unfinished ``bag/`` and is over an hour old. What its
+    unfinished MCAP holds (the chunks flushed before the kill) is first saved
+    as ``NAME.recovered.mcap`` beside it. Returns what was removed (each logged
+    as a warning).
     """
     removed = []
     for d in Path(folder).glob(f"{PARTIAL_PREFIX}*"):
@@ -75,17 +77,53 @@ def remove_stale_partials(folder: str | Path) -> list[Path]:
             stale = not _pid_alive(int(pid_text))
         else:
             try:
-                stale = {c.name for c in d.iterdir()} <= {"bag"} and (
+                stale = {c.name for c in d.iterdir()} <= {"bag", "target"} and (
                     time.time() - d.stat().st_mtime > 3600
                 )
             except OSError:
                 stale = False
-        if stale:
+        if stale and d not in _RECOVERING:
+            _RECOVERING.add(d)  # the recovery's own writer must not start on it again
+            try:
+                _recover(d)
+            finally:
+                _RECOVERING.discard(d)
             shutil.rmtree(d, ignore_errors=True)
             if not d.exists():
                 log.warning("removed %s, left behind by an interrupted run", d)
                 removed.append(d)
     return removed
+
+
+_RECOVERING: set[Path] = set()
+
+
+def _recover(partial: Path) -> Path | None:
+    """Save what a killed writer's unfinished MCAP holds as ``NAME.recovered.mcap`` beside it."""
+    from artmap.io.recording.integrity import unfinished_mcap_messages
+
+    try:
+        name = (partial / "target").read_text(encoding="utf-8").strip()
+        (src,) = (partial / "bag").glob("*.mcap")
+    except (OSError, ValueError):
+        return None
+    channels, messages = unfinished_mcap_messages(src)
+    if not name or "/" in name or not messages:
+        return None
+    target = partial.parent / (Path(name).stem + ".recovered.mcap")
+    kept = 0
+    try:
+        with RecordingWriter(target, overwrite=True) as w:
+            for cid, stamp, data in messages:
+                topic, msgtype = channels.get(cid, ("", ""))
+                if msgtype in w.typestore.types:
+                    w.write_raw(topic, msgtype, stamp, data)
+                    kept += 1
+    except (OSError, RecordingError) as exc:
+        log.warning("could not recover %s from %s: %s", name, partial, exc)
+        return None
+    log.warning("recovered %d messages of the interrupted %s into %s", kept, name, target)
+    return target
 
 
 class MessageBuilder:
@@ -178,6 +216,7 @@ class RecordingWriter:
                 self._tmp = Path(
                     tempfile.mkdtemp(prefix=f"{PARTIAL_PREFIX}{os.getpid()}-", dir=self.path.parent)
                 )
+                (self._tmp / "target").write_text(self.path.name, encoding="utf-8")
                 target, plugin = self._tmp / "bag", rosbag2.StoragePlugin.MCAP
             else:
                 target = self.path
@@ -204,6 +243,16 @@ class RecordingWriter:
         """Write ``msg`` (a built message or plain values) on ``topic`` at log time ``stamp``."""
         if not isinstance(msg, self.typestore.types[msgtype]):
             msg = self.build(msgtype, msg)
+        if self.ros1:
+            data = self.typestore.serialize_ros1(msg, msgtype)
+        else:
+            data = self.typestore.serialize_cdr(msg, msgtype)
+        self.write_raw(topic, msgtype, stamp, data, latching)
+
+    def write_raw(
+        self, topic: str, msgtype: str, stamp: int, data: bytes, latching: bool = False
+    ) -> None:
+        """Write an already serialized message (ROS 1 for ``.bag``, else CDR)."""
         conn = self._conns.get(topic)
         if conn is None:
             if self.ros1:
@@ -213,11 +262,21 @@ class RecordingWriter:
             else:
                 conn = self._writer.add_connection(topic, msgtype, typestore=self.typestore)
             self._conns[topic] = conn
-        if self.ros1:
-            data = self.typestore.serialize_ros1(msg, msgtype)
-        else:
-            data = self.typestore.serialize_cdr(msg, msgtype)
         self._writer.write(conn, int(stamp), data)
+
+    def flush(self) -> None:
+        """Put what was written so far on disk as complete MCAP chunks (``.mcap`` targets).
+
+        A writer killed later leaves them in its partial folder, from which the next
+        writer in that folder recovers them (:func:`remove_stale_partials`).
+        """
+        storage: Any = getattr(self._writer, "storage", None)
+        chunk = getattr(storage, "chunk", None)
+        if self._tmp is None or chunk is None or not self._open:
+            return
+        if chunk.msgs:
+            storage.close_chunk()
+        storage.bio.flush()
 
     def close(self) -> None:
         """Finish the file (indexes, metadata); a ``.mcap`` target is moved into place."""
