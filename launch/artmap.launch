@@ -16,7 +16,8 @@
   <arg name="base_frame" default="base_link"/>
   <arg name="config" default="" doc="artmap config YAML"/>
   <arg name="output" default="$(env HOME)/artifacts.yaml"/>
-  <arg name="checkpoint_every_s" default="30.0"/>
+  <arg name="checkpoint_every_s" default="10.0"/>
+  <arg name="checkpoint_every_frames" default="100"/>
 
   <node name="artmap" pkg="artmap_ros" type="artmap_node" output="screen" required="true">
     <param name="segmenter" value="$(arg segmenter)"/>
@@ -32,5 +33,6 @@
     <param name="config" value="$(arg config)"/>
     <param name="output" value="$(arg output)"/>
     <param name="checkpoint_every_s" value="$(arg checkpoint_every_s)"/>
+    <param name="checkpoint_every_frames" value="$(arg checkpoint_every_frames)"/>
   </node>
 </launch>
