@@ -16,7 +16,7 @@ from artmap.config import ArtmapConfig, config_to_dict
 from artmap.core.artifact_map import ArtifactMap
 from artmap.core.pipeline import ArtifactsMapper, MapperStats
 from artmap.core.types import Artifact
-from artmap.errors import ArtmapError
+from artmap.errors import ArtmapError, OutputError
 
 log = logging.getLogger(__name__)
 
@@ -100,7 +100,7 @@ class Mapper(ArtifactsMapper):
         self.last_checkpoint, self.last_checkpoint_frames = Path(path), seen
         return True
 
-    def save_final(self, path: str | Path, error: type[ArtmapError] = ArtmapError) -> Path:
+    def save_final(self, path: str | Path, error: type[ArtmapError] = OutputError) -> Path:
         """:meth:`save` whose failure is one ``error`` line saying where the last checkpoint is."""
         try:
             return self.save(path)

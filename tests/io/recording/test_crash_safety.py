@@ -12,11 +12,11 @@ from pathlib import Path
 import pytest
 
 import artmap.mapper
+from artmap.errors import OutputError
 from artmap.io.map_yaml import load_map
 from artmap.io.recording import (
     InstanceIdSegmenter,
     RecordingConfig,
-    RecordingError,
     map_recording,
     open_recording,
     write_recording,
@@ -75,7 +75,7 @@ def test_final_save_failure_names_the_last_good_checkpoint(
         if p.processed == 5:
             mapper.save = disk_full  # type: ignore[method-assign]
 
-    with pytest.raises(RecordingError) as info:
+    with pytest.raises(OutputError) as info:
         map_recording(
             ros1_bag, mapper=mapper, segmenter=InstanceIdSegmenter(), out_map=out_map,
             recording=_by_frames(2), progress=fill_disk_after_five,
@@ -94,7 +94,7 @@ def test_final_save_failure_names_the_last_good_checkpoint(
 def test_no_checkpoint_yet_says_so(ros1_bag: Path, tmp_path: Path) -> None:
     blocker = tmp_path / "out"
     blocker.write_text("")
-    with pytest.raises(RecordingError, match=r"no checkpoint was written$"):
+    with pytest.raises(OutputError, match=r"no checkpoint was written$"):
         map_recording(
             ros1_bag, mapper=inline_mapper(), segmenter=InstanceIdSegmenter(),
             out_map=blocker / "artifacts.yaml", recording=_by_frames(1),

@@ -372,7 +372,7 @@ def _run(
     def finish() -> list[Artifact]:
         artifacts = mapper.finalize()
         failed = out.finish(max(state["last_stamp"], 0), artifacts)
-        mapper.save_final(out_map, RecordingError)
+        mapper.save_final(out_map)  # OutputError naming the last good checkpoint
         if failed:
             raise RecordingError(f"{failed}; the map was saved to {out_map}")
         return artifacts
