@@ -519,3 +519,65 @@ def test_tum_camera_centroid_depth_is_the_objects(tum_depth: np.ndarray, name: s
         height_m = (y2 - y1 + 1) * median / TUM_INTRINSICS.fy
         expected = 0.5 * 0.5 * (width_m + height_m)  # 0.21 m for a 0.45 x 0.39 m panel
         assert abs(est.radius - expected) < 0.25 * expected
+
+
+def _dining_view_positions(dining: list[DiningView], surface: float) -> np.ndarray:
+    """Per-view positions of the armchair (floor-aligned map, z up), camera-only mapper."""
+    T_map_world = _floor_frame()
+    out = []
+    for i, view in enumerate(dining):
+        mapper = Mapper(
+            config_from_dict(
+                {
+                    "sensors": "camera",
+                    "fusion": {"surface_offset": surface},
+                    "manager": {"stabilizer": "inline"},
+                }
+            )
+        )
+        frame = Frame(
+            stamp=(i + 1) * 1_000_000_000,
+            intrinsics=DINING_INTRINSICS,
+            T_map_camera=T_map_world @ view.T_world_camera,
+            depth=view.depth_raw,
+            depth_scale=0.001,
+        )
+        (obs,) = mapper.process(frame, [Detection("chair", 0.9, view.seg_mask)])
+        mapper.close()
+        out.append(obs.position)
+    return np.array(out)
+
+
+def _spread_xy(p: np.ndarray) -> float:
+    """Largest horizontal distance of a view's estimate from the views' mean [m]."""
+    return float(np.linalg.norm(p[:, :2] - p[:, :2].mean(axis=0), axis=1).max())
+
+
+def test_dining_per_view_centroids_agree_and_the_surface_correction_helps(
+    dining: list[DiningView],
+) -> None:
+    """The same armchair from 5 real views (1.9-4.4 m, Kinect-class depth, poses good to
+    2-5 cm, all from the same side): per-view horizontal estimates, camera-only mapper.
+
+    Measured 2026-12-16, largest horizontal distance of a view from the views' mean: with
+    the default surface correction 11.4 cm (views 2-5: 3.9 cm), without it 10.8 cm, the
+    median of the mask's points 8.5 cm; view 1, 4.4 m away, sees the chair's back only.
+    Distance from the centre of the box that isolates the chair's points: corrected
+    2-10 cm, uncorrected 13-26 cm, median 15-27 cm: both sensors see the near side, and
+    the correction moves the estimate towards the middle.
+    """
+    corrected = _dining_view_positions(dining, 0.3)
+    plain = _dining_view_positions(dining, 0.0)
+    medians = np.array(
+        [np.median(v.points_floor[v.seg_mask & (v.depth_raw > 0)], axis=0) for v in dining]
+    )
+    assert max(_spread_xy(corrected), _spread_xy(plain), _spread_xy(medians)) < 0.15
+    assert _spread_xy(corrected[1:]) < 0.10  # the views that see more than the back
+    centre = 0.5 * (CHAIR_BOX_LO + CHAIR_BOX_HI)[:2]
+
+    def dist(p: np.ndarray) -> np.ndarray:
+        return np.linalg.norm(p[:, :2] - centre, axis=1)
+
+    assert dist(corrected).max() < 0.12
+    assert dist(corrected).mean() < 0.5 * dist(plain).mean()
+    assert dist(corrected).mean() < 0.5 * dist(medians).mean()
