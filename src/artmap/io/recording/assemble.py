@@ -124,7 +124,7 @@ class FrameBuilder:
                 rgb = seg_input
             depth, depth_scale = (None, 1.0)
             if parts.depth is not None:
-                depth, depth_scale = image_to_depth(parts.depth, cfg.depth_scale)
+                depth, depth_scale = image_to_depth(parts.depth, cfg.depth_scale, cfg.depth_decoder)
         except RecordingError as exc:
             raise SkipFrame(f"undecodable image: {exc}") from None
         if seg_input.shape[:2] != K.shape:

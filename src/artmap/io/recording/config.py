@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from artmap.io.recording.errors import RecordingError
 
@@ -95,6 +95,22 @@ class RecordingConfig(_Model):
     frames: FramesConfig = Field(default_factory=FramesConfig)
     sync: SyncConfig = Field(default_factory=SyncConfig)
     depth_scale: float = Field(0.001, gt=0.0, le=10.0, description="metres per unit of 16UC1 depth")
+    depth_decoder: str = Field(
+        "linear",
+        description="decoder of 16UC1 depth before depth_scale (artmap.io.depth.DEPTH_DECODERS)",
+    )
+
+    @field_validator("depth_decoder")
+    @classmethod
+    def _known_decoder(cls, v: str) -> str:
+        from artmap.io.depth import DEPTH_DECODERS
+
+        if v not in DEPTH_DECODERS:
+            raise ValueError(
+                f"unknown decoder {v!r}; choose one of: {', '.join(sorted(DEPTH_DECODERS))}"
+            )
+        return v
+
     checkpoint_every_s: float = Field(
         10.0,
         gt=0.0,

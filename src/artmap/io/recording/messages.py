@@ -21,6 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from artmap.core.types import CameraIntrinsics
+from artmap.io.depth import decode_depth
 from artmap.io.recording.errors import RecordingError
 
 # sensor_msgs/Image encodings: (channels, numpy base type)
@@ -142,11 +143,14 @@ def compressed_to_rgb(msg: Any) -> npt.NDArray[np.uint8]:
         raise RecordingError(f"cannot decode compressed image ({msg.format}): {exc}") from None
 
 
-def image_to_depth(msg: Any, depth_scale: float = 0.001) -> tuple[np.ndarray, float]:
+def image_to_depth(
+    msg: Any, depth_scale: float = 0.001, decoder: str = "linear"
+) -> tuple[np.ndarray, float]:
     """A depth ``sensor_msgs/Image`` as ``(depth, depth_scale)`` for :class:`Frame`.
 
     ``32FC1``/``64FC1`` are metres (scale 1); ``16UC1``/``mono16`` raw units with
-    ``depth_scale`` metres per unit (ROS' convention: millimetres, 0.001).
+    ``depth_scale`` metres per unit (ROS' convention: millimetres, 0.001), after the
+    ``decoder`` named in :data:`artmap.io.depth.DEPTH_DECODERS` (e.g. ``sunrgbd``).
     """
     arr = image_to_array(msg)
     if arr.ndim != 2:
@@ -154,7 +158,7 @@ def image_to_depth(msg: Any, depth_scale: float = 0.001) -> tuple[np.ndarray, fl
     if arr.dtype.kind == "f":
         return arr.astype(np.float32, copy=False), 1.0
     if arr.dtype == np.uint16:
-        return arr, float(depth_scale)
+        return decode_depth(arr, decoder), float(depth_scale)
     raise RecordingError(f"depth image encoding {msg.encoding!r} is neither 16UC1 nor 32FC1")
 
 
