@@ -124,7 +124,7 @@ def test_far_translations_are_refused(K: CameraIntrinsics) -> None:
     T[1, 3] = 1e200  # finite, but a map of it has an infinite variance
     with pytest.raises(InputError, match=r"T_map_camera: translation .* beyond"):
         Frame(stamp=0, intrinsics=K, T_map_camera=T)
-    T[1, 3] = -1e6  # the limit itself is fine
+    T[1, 3] = -1e8  # the limit itself is fine (a UTM northing is < 1e7 m)
     Frame(stamp=0, intrinsics=K, T_map_camera=T)
 
 

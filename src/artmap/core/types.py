@@ -13,7 +13,8 @@ and small enough that no computation downstream can overflow):
 
 * focal lengths ``fx, fy`` in ``[1, 1e6]`` px, principal point ``|cx|, |cy| <= 1e6`` px,
   image ``width, height`` in ``[1, 100000]`` px;
-* transform translations ``|t| <= 1e6`` m on each axis (:data:`MAX_COORDINATE`);
+* transform translations ``|t| <= 1e8`` m on each axis (:data:`MAX_COORDINATE`: geo-referenced
+  frames fit, UTM northings reach 1e7 m);
 * ``depth_scale`` in ``[1e-6, 10]`` m per raw unit;
 * detection scores in ``[0, 1]``.
 
@@ -37,8 +38,8 @@ from artmap.errors import InputError
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 
-MAX_COORDINATE = 1e6
-"""Largest accepted translation of a transform, per axis [m]."""
+MAX_COORDINATE = 1e8
+"""Largest accepted translation of a transform, per axis [m] (UTM / ECEF map frames fit)."""
 FOCAL_RANGE = (1.0, 1e6)
 """Accepted focal lengths ``fx, fy`` [px]."""
 MAX_PRINCIPAL_POINT = 1e6
