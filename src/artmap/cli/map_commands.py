@@ -261,9 +261,9 @@ def register(app: typer.Typer, console: Console) -> None:
                 "skipped": p.skipped,
                 "notes": p.notes,
                 "stats": result.stats,
-                "occupancy_map": None if occupancy is None else str(occupancy[1]),
                 "corrupt_chunks": dict(vars(result.chunk_report)) if result.chunk_report else None,
                 "checkpoint_failures": result.checkpoint_failures,
+                "occupancy_map": None if occupancy is None else str(occupancy[1]),
                 "wall_s": time.perf_counter() - t0,
             },
         )
@@ -288,15 +288,6 @@ def register(app: typer.Typer, console: Console) -> None:
             f"{len(result.artifacts)} artifacts written to {map_path}"
             + (f"; markers in {markers_path}" if markers_path else "")
         )
-        from artmap.cli.ui_commands import ui_command
-
-        if occupancy is not None:
-            console.print(f"occupancy map (latest {occupancy[0]}) written to {occupancy[1]}")
-        console.print("look at and edit the map:")
-        console.print(
-            ui_command(map_path, None if occupancy is None else occupancy[1]),
-            markup=False, highlight=False, soft_wrap=True,
-        )  # fmt: skip
         if result.checkpoint_failures:
             console.print(f"[yellow]warning:[/] {result.checkpoint_failures} checkpoints failed "
                           "(see the log); the final map was saved")  # fmt: skip
@@ -309,3 +300,12 @@ def register(app: typer.Typer, console: Console) -> None:
                                      f"rest was saved to {map_path}")  # fmt: skip
             console.print(f"[yellow]warning:[/] {chunks.summary(recording)}", soft_wrap=True,
                           highlight=False)  # fmt: skip
+        from artmap.cli.ui_commands import ui_command
+
+        if occupancy is not None:
+            console.print(f"occupancy map (latest {occupancy[0]}) written to {occupancy[1]}")
+        console.print("look at and edit the map:")
+        console.print(
+            ui_command(map_path, None if occupancy is None else occupancy[1]),
+            markup=False, highlight=False, soft_wrap=True,
+        )  # fmt: skip
