@@ -174,7 +174,7 @@ def evaluate(
     counts = {o.value: 0 for o in Outcome}
     errors = []
     for i, a in enumerate(artifacts):
-        pos = tuple(float(x) for x in a_pos[i])
+        pos = (float(a_pos[i, 0]), float(a_pos[i, 1]), float(a_pos[i, 2]))
         if i in match_of_art:
             j = match_of_art[i]
             out, obj, dist = Outcome.CORRECT, j, float(dmat[i, j])
@@ -206,7 +206,7 @@ def evaluate(
         found_by_class.setdefault(o.class_name, 0)
         if j in matched_objects:
             found_by_class[o.class_name] += 1
-    ranges = [objs[j].detected_range for j in matched_objects if objs[j].detected_range]
+    ranges = [r for j in matched_objects if (r := objs[j].detected_range)]
     nearest = min(r[0] for r in ranges) if ranges else None
     farthest = max(r[1] for r in ranges) if ranges else None
     seen = None

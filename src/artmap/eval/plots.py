@@ -73,17 +73,17 @@ def map_png(
             label="robot path",
         )
     found = ev.object_found
-    for o in gt.objects:
-        col = CLASS_COLOURS.get(o.class_name, "#7f7f7f")
-        if o.size is not None:
+    for obj in gt.objects:
+        col = CLASS_COLOURS.get(obj.class_name, "#7f7f7f")
+        if obj.size is not None:
             ax.add_patch(
                 _rect_patch(
                     plt,
-                    o.position[0],
-                    o.position[1],
-                    o.size[0],
-                    o.size[1],
-                    o.yaw,
+                    obj.position[0],
+                    obj.position[1],
+                    obj.size[0],
+                    obj.size[1],
+                    obj.yaw,
                     fc=col,
                     alpha=0.25,
                     ec="none",
@@ -91,12 +91,12 @@ def map_png(
             )
         ax.add_patch(
             plt.Circle(
-                o.position[:2],
-                o.radius,
+                obj.position[:2],
+                obj.radius,
                 fill=False,
                 ec=col,
-                lw=1.5 if found.get(o.id) else 0.8,
-                ls="-" if found.get(o.id) else ":",
+                lw=1.5 if found.get(obj.id) else 0.8,
+                ls="-" if found.get(obj.id) else ":",
             )
         )
     for out in Outcome:

@@ -237,10 +237,10 @@ def plan_detours(
             p = pos[i]
             u = (c - p) / d[i]
             vp = c - stop * u
-            drive = segment_rect(tuple(p), tuple(vp), params.robot_radius)
-            if any(rects_overlap(drive, b) for b in blockers):
+            lane = segment_rect(tuple(p), tuple(vp), params.robot_radius)
+            if any(rects_overlap(lane, b) for b in blockers):
                 continue
-            if not all(spec.floor.contains(*q) for q in drive.corners()):
+            if not all(spec.floor.contains(*q) for q in lane.corners()):
                 continue
             k = int(seg[i])
             t = float(np.hypot(*(p - np.asarray(plan.waypoints[k]))))

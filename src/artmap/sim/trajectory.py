@@ -122,5 +122,5 @@ class RobotMotion:
     def reported_pose(self, t: float) -> FloatArray:
         """T_map_base the mapper is given at time ``t``: planar path + localization error."""
         x, y, yaw = (float(v[0]) for v in self.traj.planar(np.array([t])))
-        ex, ey, eyaw = (float(f(t)) for f in self.loc)
+        ex, ey, eyaw = (float(f(np.asarray(t))) for f in self.loc)
         return make_transform(rpy_matrix(0.0, 0.0, yaw + eyaw), (x + ex, y + ey, 0.0))
