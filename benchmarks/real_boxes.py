@@ -116,39 +116,15 @@ def evaluate(data: Path, config: dict | None) -> list[Result]:
                 n_mask = len(points_in_mask(frame, mask))
                 for name, method in methods.items():
                     est = method(frame, mask)
-                    if est is None:
-                        out.append(
-                            Result(
-                                folder.name,
-                                obj.line,
-                                obj.type,
-                                rng,
-                                mask_name,
-                                n_mask,
-                                name,
-                                None,
-                                False,
-                                float("nan"),
-                            )
-                        )
-                        continue
-                    rect = T_rect_velo[:3, :3] @ est + T_rect_velo[:3, 3]
-                    inside = bool(obj.contains_rect(rect[None], ARGS.margin)[0])
-                    err = float(np.linalg.norm(est - centre_velo))
+                    inside, err = False, float("nan")
+                    if est is not None:
+                        rect = T_rect_velo[:3, :3] @ est + T_rect_velo[:3, 3]
+                        inside = bool(obj.contains_rect(rect[None], ARGS.margin)[0])
+                        err = float(np.linalg.norm(est - centre_velo))
                     out.append(
-                        Result(
-                            folder.name,
-                            obj.line,
-                            obj.type,
-                            rng,
-                            mask_name,
-                            n_mask,
-                            name,
-                            est,
-                            inside,
-                            err,
-                        )
-                    )
+                        Result(folder.name, obj.line, obj.type, rng, mask_name, n_mask, name,
+                               est, inside, err)
+                    )  # fmt: skip
     return out
 
 

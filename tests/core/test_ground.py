@@ -58,6 +58,17 @@ def road_and_face(d: np.ndarray, face_z: float = 8.0) -> np.ndarray:
     return r
 
 
+def lidar_frame(points: np.ndarray, T_map_camera: np.ndarray = T_MAP_CAMERA) -> Frame:
+    """A lidar-only frame whose lidar is at the camera (T_camera_lidar = I)."""
+    return Frame(
+        stamp=1,
+        intrinsics=K,
+        T_map_camera=T_map_camera,
+        lidar_points=points,
+        T_camera_lidar=np.eye(4),
+    )
+
+
 def mask_of(points: np.ndarray, select: np.ndarray) -> np.ndarray:
     """An image mask holding the pixels of the selected points (and nothing else)."""
     uv = points @ K.K.T
@@ -149,13 +160,7 @@ def test_a_car_face_above_a_road_is_not_pulled_down_the_road() -> None:
     rows = np.flatnonzero(face.any(axis=1))
     cols = np.flatnonzero(face.any(axis=0))
     mask = box_mask(cols[0], cols[-1] + 1, rows[0], K.height)
-    frame = Frame(
-        stamp=1,
-        intrinsics=K,
-        T_map_camera=T_MAP_CAMERA,
-        lidar_points=pts,
-        T_camera_lidar=np.eye(4),
-    )
+    frame = lidar_frame(pts)
     (obs,) = _lidar_only(True).process(frame, [Detection("car", 0.9, mask)])
     # centroid of the face: x = 8.0 m ahead (map x); the correction adds 0.3 x the half
     # width 0.9 m = 0.27 m; before, the road made rho 3.27 m and x 9.58 m
@@ -170,13 +175,7 @@ def test_a_car_face_above_a_road_is_not_pulled_down_the_road() -> None:
 def test_surface_correction_is_capped() -> None:
     pts = _road_scan()
     face = mask_of(pts, np.abs(pts[:, 2] - 8.0) < 1e-6)
-    frame = Frame(
-        stamp=1,
-        intrinsics=K,
-        T_map_camera=T_MAP_CAMERA,
-        lidar_points=pts,
-        T_camera_lidar=np.eye(4),
-    )
+    frame = lidar_frame(pts)
     (obs,) = _lidar_only(True, surface=2.0).process(frame, [Detection("car", 0.9, face)])
     # 2.0 x 0.9 m = 1.8 m is capped at surface_offset_max = 0.5 m
     assert obs.position[0] - obs.lidar_centroid[0] == pytest.approx(0.5, abs=1e-6)
@@ -215,13 +214,7 @@ def test_the_scan_resolution_makes_the_filter_keep_a_ring_sampled_surface() -> N
 
 def test_the_pipeline_counts_fallbacks() -> None:
     pts = _ring_sampled_plane()
-    frame = Frame(
-        stamp=1,
-        intrinsics=K,
-        T_map_camera=T_MAP_CAMERA,
-        lidar_points=pts,
-        T_camera_lidar=np.eye(4),
-    )
+    frame = lidar_frame(pts)
     mapper = _lidar_only(True)
     (obs,) = mapper.process(frame, [Detection("wall", 0.9, np.ones(K.shape, dtype=bool))])
     assert mapper.stats.lidar_filter_fallbacks == 1 and mapper.stats.no_estimate == 0
@@ -232,13 +225,7 @@ def test_a_mask_left_empty_by_ground_removal_falls_back_to_its_points() -> None:
     # only road in the mask: without the ground nothing is left, so the ground is used
     pts = _road_scan()
     road_only = mask_of(pts, (pts[:, 2] < 7.0) & (np.abs(pts[:, 1] - 1.7) < 1e-6))
-    frame = Frame(
-        stamp=1,
-        intrinsics=K,
-        T_map_camera=T_MAP_CAMERA,
-        lidar_points=pts,
-        T_camera_lidar=np.eye(4),
-    )
+    frame = lidar_frame(pts)
     mapper = _lidar_only(True)
     (obs,) = mapper.process(frame, [Detection("puddle", 0.9, road_only)])
     assert mapper.stats.lidar_ground_fallbacks == 1
@@ -247,13 +234,7 @@ def test_a_mask_left_empty_by_ground_removal_falls_back_to_its_points() -> None:
 
 def test_a_map_that_is_not_z_up_is_reported(caplog: pytest.LogCaptureFixture) -> None:
     pts = _ring_sampled_plane()
-    frame = Frame(
-        stamp=1,
-        intrinsics=K,
-        T_map_camera=np.eye(4),
-        lidar_points=pts,
-        T_camera_lidar=np.eye(4),
-    )
+    frame = lidar_frame(pts, np.eye(4))
     with caplog.at_level("WARNING"):
         _lidar_only(True).process(frame, [Detection("wall", 0.9, np.ones(K.shape, bool))])
         _lidar_only(True).process(frame, [Detection("wall", 0.9, np.ones(K.shape, bool))])
