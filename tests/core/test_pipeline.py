@@ -257,3 +257,30 @@ def test_every_detection_has_an_outcome_and_observations_name_their_detection(K)
     ]
     assert [o.detection_index for o in obs] == [3, 5]
     assert [o.class_name for o in obs] == ["cup", "box"]
+
+
+@pytest.mark.parametrize(("map_up", "expected"), [((0.0, 0.0, 1.0), 1), ((0.0, -1.0, 0.0), 2)])
+def test_map_up_decides_which_plane_the_final_merge_compares_on(
+    K, map_up: tuple[float, float, float], expected: int
+) -> None:  # type: ignore[no-untyped-def]
+    """A map frame that is the camera frame (y down): two plates 1.2 m apart along the optical
+    axis have the same map x and y. Compared on the map's x-y plane (the z-up default) they
+    merge into one; with ``map_up: [0, -1, 0]`` the plane is x-z and they stay two."""
+
+    def plate_frame(z: float, stamp: int) -> tuple[Frame, Detection]:
+        depth = np.zeros(K.shape, np.float32)
+        depth[220:260, 300:340] = z
+        frame = Frame(stamp=stamp, intrinsics=K, T_map_camera=np.eye(4), depth=depth)
+        return frame, Detection("box", 0.9, depth > 0)
+
+    mapper = ArtifactsMapper(
+        MapperParams(
+            sensors=SensorSetup.CAMERA,
+            map_up=map_up,
+            manager=ManagerParams(stabilizer="inline", window=4),
+        )
+    )
+    for k in range(12):  # alternate frames: never seen together, so co-visibility cannot help
+        frame, det = plate_frame(3.0 if k % 2 == 0 else 4.2, (k + 1) * 200_000_000)
+        assert len(mapper.process(frame, [det])) == 1
+    assert len(mapper.finalize()) == expected

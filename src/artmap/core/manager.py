@@ -36,6 +36,7 @@ from typing import Literal
 import numpy as np
 
 from artmap.core.geometry import circular_mean
+from artmap.core.ground import horizontal_basis
 from artmap.core.params import ManagerParams
 from artmap.core.types import Artifact, Observation
 
@@ -300,8 +301,12 @@ class ArtifactsManager:
     its last pass (not the whole buffer), so ``update`` never waits long.
     """
 
-    def __init__(self, params: ManagerParams) -> None:
+    def __init__(
+        self, params: ManagerParams, up: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    ) -> None:
         self.params = params
+        #: the map's up axis: the final merge compares positions on the plane across it
+        self.up = up
         self._lock = threading.RLock()
         self._index = SpatialHash(2.0 * params.max_association_radius)
         self._temporary: OrderedDict[int, ArtifactTrack] = OrderedDict()  # oldest update first
@@ -478,12 +483,15 @@ class ArtifactsManager:
         """The paper's final data association on the stable buffer; returns merges done."""
         with self._lock:
             merged_tracks, n_merged = merge_overlapping(
-                list(self._stable.values()), distance_factor, self.params.separate_covisible
+                list(self._stable.values()),
+                distance_factor,
+                self.params.separate_covisible,
+                self.up,
             )
             for track in self._stable.values():
                 self._index.remove(track)
             if self.params.merge_classes:
-                merged_tracks, n_cross = merge_class_conflicts(merged_tracks)
+                merged_tracks, n_cross = merge_class_conflicts(merged_tracks, self.up)
                 n_merged += n_cross
             self._stable = {t.id: t for t in merged_tracks}
             for track in merged_tracks:
@@ -493,7 +501,10 @@ class ArtifactsManager:
 
 
 def merge_overlapping(
-    tracks: list[ArtifactTrack], distance_factor: float = 1.0, respect_covisibility: bool = False
+    tracks: list[ArtifactTrack],
+    distance_factor: float = 1.0,
+    respect_covisibility: bool = False,
+    up: tuple[float, float, float] = (0.0, 0.0, 1.0),
 ) -> tuple[list[ArtifactTrack], int]:
     """Merge same-class artifacts overlapping on the XY plane (Section III-B, final step).
 
@@ -502,7 +513,8 @@ def merge_overlapping(
     (each artifact at most once per round), positions, radii and angles
     weighted by observation count; rounds repeat until nothing overlaps. This
     avoids chaining a row of touching objects into one through transitivity.
-    ``respect_covisibility``: a pair observed in a common frame never merges.
+    ``respect_covisibility``: a pair observed in a common frame never merges. ``up``: the
+    map's up axis; "XY" is the plane across it (the map's x-y plane for the default +z).
 
     Returns:
         (the surviving tracks, the number of merges).
@@ -517,13 +529,16 @@ def merge_overlapping(
             group,
             lambda ri, rj: distance_factor * (ri + rj),
             (lambda a, b: a.stamps.isdisjoint(b.stamps)) if respect_covisibility else None,
+            up,
         )
         out.extend(kept)
         merges += n
     return out, merges
 
 
-def merge_class_conflicts(tracks: list[ArtifactTrack]) -> tuple[list[ArtifactTrack], int]:
+def merge_class_conflicts(
+    tracks: list[ArtifactTrack], up: tuple[float, float, float] = (0.0, 0.0, 1.0)
+) -> tuple[list[ArtifactTrack], int]:
     """Merge artifacts of different classes that are one object the segmenter labelled two ways.
 
     A pair is one object when one's XY centre lies inside the other's radius and the two
@@ -538,6 +553,7 @@ def merge_class_conflicts(tracks: list[ArtifactTrack]) -> tuple[list[ArtifactTra
         list(tracks),
         np.maximum,
         lambda a, b: a.class_name != b.class_name and a.stamps.isdisjoint(b.stamps),
+        up,
     )
 
 
@@ -545,6 +561,7 @@ def _merge_rounds(
     group: list[ArtifactTrack],
     reach: Callable[[np.ndarray, np.ndarray], np.ndarray],
     allowed: Callable[[ArtifactTrack, ArtifactTrack], bool] | None,
+    up: tuple[float, float, float] = (0.0, 0.0, 1.0),
 ) -> tuple[list[ArtifactTrack], int]:
     """Greedy merge rounds: pairs closer on the XY plane than ``reach(rho_i, rho_j)`` and
     ``allowed`` merge, closest first, each artifact once per round, into the one with more
@@ -553,7 +570,7 @@ def _merge_rounds(
 
     merges = 0
     while len(group) > 1:
-        xy = np.array([t.mean[:2] for t in group])
+        xy = plane_coordinates(np.array([t.mean for t in group]), up)
         radii = np.array([t.radius for t in group])
         r_max = float(reach(radii.max(keepdims=True), radii.max(keepdims=True))[0])
         pairs = cKDTree(xy).query_pairs(r=r_max, output_type="ndarray")
@@ -578,6 +595,18 @@ def _merge_rounds(
             break  # what still overlaps may not merge
         group = [t for k, t in enumerate(group) if k not in absorbed]
     return group, merges
+
+
+def plane_coordinates(points: np.ndarray, up: tuple[float, float, float]) -> np.ndarray:
+    """(N, 2) coordinates of (N, 3) map points on the plane across ``up``.
+
+    For the default +z these are the map's x and y themselves (exactly, so z-up maps merge
+    as they always did); otherwise an orthonormal basis of the plane across ``up``.
+    """
+    if tuple(float(v) for v in up) == (0.0, 0.0, 1.0):
+        return points[:, :2]
+    e1, e2, _ = horizontal_basis(np.asarray(up, dtype=np.float64))
+    return points @ np.stack([e1, e2]).T
 
 
 def _absorb(keep: ArtifactTrack, gone: ArtifactTrack) -> None:

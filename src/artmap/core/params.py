@@ -486,8 +486,10 @@ class MapperParams:
         truncated_views: what happens to such a partial view: ``"drop"`` it, or
             ``"update"``: it may update an existing artifact but never creates one.
         map_up: the map frame's up direction (default +z, REP 103). Ground removal uses
-            it; a frame whose camera optical y axis is more than 30 deg from -map_up is
-            logged once (a world frame that is a camera frame, y down, is the usual cause).
+            it, and the final merge compares artifacts on the plane across it (for +z the
+            map's x-y plane, exactly as before); a frame whose camera optical y axis is more
+            than 30 deg from -map_up is logged once (a world frame that is a camera frame,
+            y down, is the usual cause).
     """
 
     __pydantic_config__ = _STRICT

@@ -86,7 +86,7 @@ class ArtifactsMapper:
     def __init__(self, params: MapperParams | None = None) -> None:
         self.params = params or MapperParams()
         self.class_filter = ClassFilter(self.params.classes)
-        self.manager = ArtifactsManager(self.params.manager)
+        self.manager = ArtifactsManager(self.params.manager, self.params.map_up)
         self.stats = MapperStats()
         self._finalized: list[Artifact] | None = None
         self._warned_up = False
