@@ -55,22 +55,6 @@ class Result:
     error: float
 
 
-def points_in_mask(frame: KittiFrame, mask: np.ndarray) -> np.ndarray:
-    """The scan's points (Velodyne frame) whose projection lies in ``mask``."""
-    K, T = frame.camera()
-    pts = frame.scan[:, :3].astype(np.float64)
-    pc = pts @ T[:3, :3].T + T[:3, 3]
-    front = pc[:, 2] > 0.05
-    uv = pc[front] @ K.K.T
-    u = np.floor(uv[:, 0] / uv[:, 2]).astype(int)
-    v = np.floor(uv[:, 1] / uv[:, 2]).astype(int)
-    ok = (u >= 0) & (u < frame.width) & (v >= 0) & (v < frame.height)
-    sel = np.zeros(len(pts), dtype=bool)
-    idx = np.flatnonzero(front)[ok]
-    sel[idx] = mask[v[ok], u[ok]]
-    return pts[sel]
-
-
 def artmap_method(config: dict | None) -> Callable[[KittiFrame, np.ndarray], np.ndarray | None]:
     """artmap's lidar-only pipeline: the observation ``process`` returns for the mask."""
     base = {**(config or {}), "sensors": "lidar"}
@@ -97,8 +81,8 @@ def artmap_method(config: dict | None) -> Callable[[KittiFrame, np.ndarray], np.
 def evaluate(data: Path, config: dict | None) -> list[Result]:
     methods: dict[str, Callable[[KittiFrame, np.ndarray], np.ndarray | None]] = {
         "artmap": artmap_method(config),
-        "median": lambda fr, m: _stat(points_in_mask(fr, m), np.median),
-        "mean": lambda fr, m: _stat(points_in_mask(fr, m), np.mean),
+        "median": lambda fr, m: _stat(fr.points_in_mask(m), np.median),
+        "mean": lambda fr, m: _stat(fr.points_in_mask(m), np.mean),
     }
     out = []
     for folder in sorted(data.glob("kitti-*")):
@@ -113,7 +97,7 @@ def evaluate(data: Path, config: dict | None) -> list[Result]:
                     if mask_name == "box"
                     else hull_mask(obj, frame.calib.P2, frame.height, frame.width)
                 )
-                n_mask = len(points_in_mask(frame, mask))
+                n_mask = len(frame.points_in_mask(mask))
                 for name, method in methods.items():
                     est = method(frame, mask)
                     inside, err = False, float("nan")

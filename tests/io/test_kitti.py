@@ -152,12 +152,6 @@ def _evaluate(frames: list[KittiFrame], surface: float | None = None) -> list[di
             lidar_points=fr.scan[:, :3].astype(np.float64),
             T_camera_lidar=T_cam_velo,
         )
-        pc = fr.scan[:, :3].astype(float) @ T_cam_velo[:3, :3].T + T_cam_velo[:3, 3]
-        uv = pc @ K.K.T
-        with np.errstate(divide="ignore", invalid="ignore"):
-            u = np.floor(uv[:, 0] / uv[:, 2])
-            v = np.floor(uv[:, 1] / uv[:, 2])
-        ok = (pc[:, 2] > 0.05) & (u >= 0) & (u < fr.width) & (v >= 0) & (v < fr.height)
         for kind in ("box", "hull"):
             for obj in fr.objects:
                 m = (
@@ -165,9 +159,7 @@ def _evaluate(frames: list[KittiFrame], surface: float | None = None) -> list[di
                     if kind == "box"
                     else hull_mask(obj, fr.calib.P2, fr.height, fr.width)
                 )
-                sel = np.zeros(len(pc), dtype=bool)
-                sel[ok] = m[v[ok].astype(int), u[ok].astype(int)]
-                in_mask = fr.scan[sel, :3].astype(float)
+                in_mask = fr.points_in_mask(m)
                 mapper = _lidar_mapper(surface)
                 obs = mapper.process(frame, [Detection("object", 1.0, m)])
                 mapper.close()
@@ -205,7 +197,7 @@ def test_more_centroids_inside_the_box_than_the_naive_median(
     rs = [r for r in results if r["kind"] == kind]
     ours = sum(r["ours_inside"] for r in rs)
     median = sum(r["median_inside"] for r in rs)
-    # measured 2026-12-16: box 30 vs 25, hull 29 vs 23 of 40
+    # measured 2026-12-16: box 30 vs 25, hull 29 vs 24 of 40
     assert ours >= median + 4
     cars = [r for r in rs if r["type"] == "Car"]
     # cars: 18 vs 19 of 26; the median is luckier on box masks that hold an occluding car

@@ -18,8 +18,7 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from artmap.cli.map_commands import TopicOpt
-from artmap.core.types import SensorSetup
+from artmap.cli.map_commands import RecordingArg, SensorsOpt, TopicOpt, TopicsFileOpt
 
 _STYLE = {"ok": "green", "warn": "yellow", "fail": "bold red"}
 
@@ -67,20 +66,13 @@ def register(app: typer.Typer, console: Console) -> None:
 
     @app.command("doctor")
     def doctor_command(
-        recording: Annotated[
-            Path, typer.Argument(help="A ROS 1 .bag, a ROS 2 bag folder (or .db3), or an .mcap.")
-        ],
+        recording: RecordingArg,
         config: Annotated[
             Path | None,
             typer.Option("--config", "-c", help="artmap config YAML (its sensors)."),
         ] = None,
-        sensors: Annotated[
-            SensorSetup | None, typer.Option(help="camera | lidar | fusion (default: config's).")
-        ] = None,
-        topics_file: Annotated[
-            Path | None,
-            typer.Option("--topics", "-t", help="Recording config YAML (topics, frames, sync)."),
-        ] = None,
+        sensors: SensorsOpt = None,
+        topics_file: TopicsFileOpt = None,
         rgb_topic: TopicOpt = None,
         depth_topic: TopicOpt = None,
         camera_info_topic: TopicOpt = None,

@@ -32,6 +32,17 @@ from artmap.core.types import SensorSetup
 
 SegmenterOpt = Annotated[str, typer.Option("--segmenter", help=segmenter_help(recordings=True))]
 TopicOpt = Annotated[str | None, typer.Option(help="Topic (default: auto-detected by type).")]
+#: options `artmap map` and `artmap doctor` share (the same recording, read the same way)
+RecordingArg = Annotated[
+    Path, typer.Argument(help="A ROS 1 .bag, a ROS 2 bag folder (or .db3), or an .mcap.")
+]
+SensorsOpt = Annotated[
+    SensorSetup | None, typer.Option(help="camera | lidar | fusion (default: config's).")
+]
+TopicsFileOpt = Annotated[
+    Path | None,
+    typer.Option("--topics", "-t", help="Recording config YAML (topics, frames, sync)."),
+]
 
 
 def _recording_config(path: Path | None, overrides: dict[str, dict[str, Any]]) -> Any:
@@ -97,22 +108,15 @@ def register(app: typer.Typer, console: Console) -> None:
 
     @app.command("map")
     def map_command(
-        recording: Annotated[
-            Path, typer.Argument(help="A ROS 1 .bag, a ROS 2 bag folder (or .db3), or an .mcap.")
-        ],
+        recording: RecordingArg,
         out: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path(
             "artmap-map"
         ),
         config: Annotated[
             Path | None, typer.Option("--config", "-c", help="artmap config YAML.")
         ] = None,
-        sensors: Annotated[
-            SensorSetup | None, typer.Option(help="camera | lidar | fusion (default: config's).")
-        ] = None,
-        topics_file: Annotated[
-            Path | None,
-            typer.Option("--topics", "-t", help="Recording config YAML (topics, frames, sync)."),
-        ] = None,
+        sensors: SensorsOpt = None,
+        topics_file: TopicsFileOpt = None,
         rgb_topic: TopicOpt = None,
         depth_topic: TopicOpt = None,
         camera_info_topic: TopicOpt = None,

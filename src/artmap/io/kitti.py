@@ -21,6 +21,9 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
+from artmap.core.estimation import LidarProjection
+from artmap.core.geometry import invert_transform
+from artmap.core.params import LidarCentroidParams
 from artmap.core.types import CameraIntrinsics, FloatArray
 from artmap.errors import InputError
 
@@ -243,6 +246,16 @@ class KittiFrame:
     def camera(self) -> tuple[CameraIntrinsics, FloatArray]:
         """Camera 2's intrinsics and ``T_camera_velo``."""
         return self.calib.camera(self.width, self.height)
+
+    def points_in_mask(self, mask: npt.NDArray[np.bool_]) -> FloatArray:
+        """(M, 3) scan points [m, Velodyne frame] whose projection lies in ``mask`` (H, W),
+        selected exactly as artmap's lidar path selects them (:class:`LidarProjection`)."""
+        K, T = self.camera()
+        proj = LidarProjection.from_scan(
+            self.scan[:, :3].astype(np.float64), T, K, LidarCentroidParams()
+        )
+        Ti = invert_transform(T)
+        return proj.points_in_mask(mask) @ Ti[:3, :3].T + Ti[:3, 3]
 
 
 def read_frame(folder: str | Path, load_image: bool = True) -> KittiFrame:
