@@ -122,8 +122,13 @@ def test_ground_follows_the_up_axis_not_the_camera_axes() -> None:
 def test_ground_points_handles_any_finite_cloud(x0: float, z0: float, h: float, n: int) -> None:
     rng = np.random.default_rng(n)
     pts = rng.normal(size=(n, 3)) * [50.0, h, 50.0] + [x0, h, z0]
-    g = ground_points(pts, UP)
+    g = ground_points(pts, UP, tolerance=0.15, slope=0.002, min_depth_below=0.1)
     assert g.shape == (n,) and g.dtype == bool
+    # a ground level lies >= 0.1 m below the sensor and ground points are at most
+    # tolerance + slope * range above it: nothing higher is ever ground
+    height = pts @ UP
+    hor = np.hypot(pts[:, 0], pts[:, 2])
+    assert np.all(height[g] <= -0.1 + 0.15 + 0.002 * hor[g] + 1e-9)
 
 
 def test_horizontal_basis_is_orthonormal_and_right_handed() -> None:
