@@ -141,10 +141,10 @@ def test_wrap_angle_range() -> None:
 def test_surface_correction_moves_away_from_the_camera_horizontally() -> None:
     # centroid 0.6 m right, 0.3 m up (y down), 0.8 m ahead: horizontal direction (0.6, 0.8);
     # shift 0.4 * 0.25 = 0.1 m -> (+0.06, +0.08), the height (y) kept
-    p = surface_corrected(np.array([0.6, -0.3, 0.8]), 0.25, 0.4)
+    p = surface_corrected(np.array([0.6, -0.3, 0.8]), 0.4 * 0.25)
     np.testing.assert_allclose(p, [0.66, -0.3, 0.88])
     # straight below the camera there is no horizontal direction: unchanged
-    q = surface_corrected(np.array([0.0, 1.5, 0.0]), 0.25, 0.4)
+    q = surface_corrected(np.array([0.0, 1.5, 0.0]), 0.4 * 0.25)
     np.testing.assert_allclose(q, [0.0, 1.5, 0.0])
 
 
@@ -154,7 +154,7 @@ def test_surface_correction_shift_is_k_rho_along_the_ray(
     x: float, z: float, r: float, k: float
 ) -> None:
     p = np.array([x, 0.4, z])
-    q = surface_corrected(p, r, k)
+    q = surface_corrected(p, k * r)
     assert math.hypot(*(q - p)[[0, 2]]) == pytest.approx(k * r, abs=1e-9)
     assert q[1] == p[1]
     assert math.hypot(q[0], q[2]) == pytest.approx(math.hypot(x, z) + k * r, abs=1e-9)

@@ -86,6 +86,12 @@ def fuse(
     return FusedEstimate(centroid, radius, d, _BOTH, xi, cross)
 
 
+def surface_shift(estimate: FusedEstimate, params: FusionParams) -> float:
+    """How far the surface correction moves ``estimate`` away from the camera [m]:
+    ``min(surface_offset * cross_radius, surface_offset_max)`` (``FusionParams``)."""
+    return min(params.surface_offset * estimate.cross_radius, params.surface_offset_max)
+
+
 def consistent(
     camera: CentroidEstimate | None, lidar: CentroidEstimate | None, params: FusionParams
 ) -> bool:

@@ -143,8 +143,8 @@ def circular_mean(angles: FloatArray) -> float:
     return math.atan2(float(np.sin(angles).sum()), float(np.cos(angles).sum()))
 
 
-def surface_corrected(centroid: FloatArray, radius: float, factor: float) -> FloatArray:
-    """Move a surface centroid away from the camera, horizontally, by ``factor * radius``.
+def surface_corrected(centroid: FloatArray, shift: float) -> FloatArray:
+    """Move a surface centroid away from the camera, horizontally, by ``shift`` metres.
 
     Both sensors only see the near side of an object, so the mean of its points lies
     between the camera and the object's centre: for an upright cylinder of radius R,
@@ -155,7 +155,7 @@ def surface_corrected(centroid: FloatArray, radius: float, factor: float) -> Flo
 
     Args:
         centroid: (3,) centroid, camera optical frame [m].
-        radius: the estimate's rho [m]; factor: the shift in units of rho.
+        shift: how far to move it [m] (:func:`artmap.core.fusion.surface_shift`).
 
     Returns:
         (3,) the corrected centroid, camera frame (unchanged straight above or below
@@ -165,5 +165,5 @@ def surface_corrected(centroid: FloatArray, radius: float, factor: float) -> Flo
     n = math.hypot(c[0], c[2])
     if n < 1e-9:
         return c.copy()
-    s = factor * radius / n
+    s = shift / n
     return np.array([c[0] * (1.0 + s), c[1], c[2] * (1.0 + s)])

@@ -24,7 +24,7 @@ from artmap.core.estimation import (
     camera_centroid,
     lidar_centroid,
 )
-from artmap.core.fusion import FusedEstimate, consistent, fuse
+from artmap.core.fusion import FusedEstimate, consistent, fuse, surface_shift
 from artmap.core.geometry import (
     base_from_camera,
     surface_corrected,
@@ -272,10 +272,8 @@ class ArtifactsMapper:
     ) -> Observation:
         T = frame.T_map_camera
         centroid = fused.centroid
-        fp = self.params.fusion
-        if fp.surface_offset > 0:
-            shift = min(fp.surface_offset * fused.cross_radius, fp.surface_offset_max)
-            centroid = surface_corrected(centroid, shift, 1.0)
+        if self.params.fusion.surface_offset > 0:
+            centroid = surface_corrected(centroid, surface_shift(fused, self.params.fusion))
         position = transform_point(T, centroid)
         return Observation(
             class_name=det.class_name,
