@@ -116,6 +116,30 @@ def _stat(points: np.ndarray, fn: Callable[..., np.ndarray]) -> np.ndarray | Non
     return None if len(points) == 0 else fn(points, axis=0)
 
 
+def ground_time(data: Path, repeats: int = 5) -> str:
+    """Median time of the per-frame ground classification over the frames' projected scans."""
+    import time
+
+    from artmap.core.estimation import LidarProjection
+    from artmap.core.params import LidarCentroidParams
+
+    params = LidarCentroidParams()
+    times, points = [], []
+    for folder in sorted(data.glob("kitti-*")):
+        fr = read_frame(folder, load_image=False)
+        K, T = fr.camera()
+        up = T[:3, :3] @ np.array([0.0, 0.0, 1.0])  # Velodyne z is up
+        pts = fr.scan[:, :3].astype(np.float64)
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            proj = LidarProjection.from_scan(pts, T, K, params, up=up)
+            t1 = time.perf_counter()
+            LidarProjection.from_scan(pts, T, K, params)
+            times.append((t1 - t0) - (time.perf_counter() - t1))
+        points.append(len(proj))
+    return f"{np.median(times) * 1e3:.1f} ms ({min(points)}-{max(points)} points)"
+
+
 def table(results: list[Result]) -> str:
     rows = [
         "| mask | method | inside box | cars inside | median error [m] | no estimate | "
@@ -241,6 +265,7 @@ def main() -> int:
     print(table(results))
     print("\nper class (inside / objects, median error):\n")
     print(per_class(results))
+    print(f"\nground classification per frame (in-image points): {ground_time(ARGS.data)}")
     if ARGS.plot:
         print(f"\npicture: {plot(ARGS.data, results, ARGS.plot)}")
     if ARGS.json:
