@@ -85,7 +85,7 @@ def test_round_trip_property(xyz, radius, angle, stamp, cls) -> None:  # type: i
 
 def test_file_has_the_documented_header_fields(tmp_path: Path) -> None:
     data = yaml.safe_load(save_map(sample_map(), tmp_path / "m.yaml").read_text())
-    assert data["artmap_map"] == 1 and data["frame_id"] == "map"
+    assert data["artmap_map"] == 2 and data["frame_id"] == "map"
     entry = data["artifacts"][0]
     assert set(entry) == {
         "id", "class", "position", "radius", "view_angle", "variance",

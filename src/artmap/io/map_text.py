@@ -43,6 +43,7 @@ _ARTIFACT = re.compile(
     rf"  first_seen: ({_INT})\n"
     rf"  last_seen: ({_INT})\n"
     r"  sensors:(?: \{\}\n|\n((?:    [^\n]*\n)+))"  # {} or one "    name: count" line each
+    rf"(?:  provenance: \[((?:\[{_INT}, {_INT}\], )*\[{_INT}, {_INT}\])\]\n)?"  # schema 2
 )
 _TOMBSTONE = re.compile(
     rf"- id: ({_INT})\n"
@@ -105,6 +106,22 @@ def _artifact_text(a: dict[str, Any], dumper: type) -> str:
     if not isinstance(sensors, dict) or not set(sensors) <= set(_SENSOR_KEYS):
         raise _Unknown
     counts = "".join(f"\n    {k}: {_number(v)}" for k, v in sensors.items()) or " {}"
+    return _placed_text(a, dumper, x, y, z, counts) + _provenance_text(a.get("provenance"))
+
+
+def _provenance_text(pairs: Any) -> str:
+    """``  provenance: [[0, 21], [1, 4]]`` (schema 2), "" when the entry has none."""
+    if pairs is None:
+        return ""
+    if not isinstance(pairs, list) or not pairs:
+        raise _Unknown
+    for pair in pairs:
+        if not isinstance(pair, list) or len(pair) != 2 or any(type(v) is not int for v in pair):
+            raise _Unknown
+    return "  provenance: [" + ", ".join(f"[{i}, {n}]" for i, n in pairs) + "]\n"
+
+
+def _placed_text(a: dict[str, Any], dumper: type, x: Any, y: Any, z: Any, counts: str) -> str:
     return (
         f"- id: {_number(a['id'])}\n  class: {_string(a['class'], dumper)}\n"
         f"  position: [{_number(x)}, {_number(y)}, {_number(z)}]\n"
@@ -140,6 +157,10 @@ _KEYS = {
 }  # fmt: skip
 
 
+#: an entry may also end with these keys (schema 2)
+_OPTIONAL = {"artifacts": ("provenance",), "tombstones": ()}
+
+
 def dump_entries(key: str, entries: Any, dumper: type) -> str | None:
     """``key:`` and its list as ``yaml.dump(..., Dumper=dumper)`` writes them, or None.
 
@@ -151,10 +172,11 @@ def dump_entries(key: str, entries: Any, dumper: type) -> str | None:
     if not entries:
         return f"{key}: []\n"
     write, keys = _WRITERS[key], _KEYS[key]
+    extended = keys + _OPTIONAL[key]
     try:
         parts = [f"{key}:\n"]
         for e in entries:
-            if not isinstance(e, dict) or tuple(e) != keys:
+            if not isinstance(e, dict) or tuple(e) not in (keys, extended):
                 return None
             parts.append(write(e, dumper))
     except (_Unknown, TypeError, ValueError):
@@ -212,7 +234,14 @@ def _artifact(g: tuple[str, ...], loader: type) -> dict[str, Any]:
         "first_seen": int(g[9]),
         "last_seen": int(g[10]),
         "sensors": _sensors(g[11]),
+        **({} if g[12] is None else {"provenance": _pairs(g[12])}),
     }
+
+
+def _pairs(text: str) -> list[list[int]]:
+    """``[0, 21], [1, 4]`` -> ``[[0, 21], [1, 4]]``."""
+    values = [int(v) for v in _INT_RE.findall(text)]
+    return [values[i : i + 2] for i in range(0, len(values), 2)]
 
 
 def _tombstone(g: tuple[str, ...], loader: type) -> dict[str, Any]:

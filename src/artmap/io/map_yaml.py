@@ -18,7 +18,15 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from artmap.core.artifact_map import SCHEMA_VERSION, ArtifactMap, Tombstone, text_problem
+from artmap.core.artifact_map import (
+    READ_VERSIONS,
+    SCHEMA_VERSION,
+    ArtifactMap,
+    Environment,
+    Provenance,
+    Tombstone,
+    text_problem,
+)
 from artmap.core.types import Artifact, Sensor
 from artmap.errors import MapFormatError, validated
 from artmap.io.atomic import atomic_write_text
@@ -53,6 +61,10 @@ class _ArtifactEntry(_Strict):
     first_seen: int
     last_seen: int
     sensors: dict[str, Annotated[int, Field(ge=0)]] = Field(default_factory=dict)
+    #: schema 2: [source index, observations] pairs (indices into the file's ``sources``)
+    provenance: list[tuple[Annotated[int, Field(ge=0)], Annotated[int, Field(ge=0)]]] = Field(
+        default_factory=list
+    )
 
     @field_validator("class_", mode="before")
     @classmethod
@@ -83,12 +95,34 @@ class _TombstoneEntry(_Strict):
         return _clean(v)
 
 
+class _EnvironmentEntry(_Strict):
+    name: str = Field(min_length=1)
+    map_sha256: str = Field("", pattern="^([0-9a-f]{64})?$")
+
+    @field_validator("name", mode="before")
+    @classmethod
+    def _text(cls, v: Any) -> Any:
+        return _clean(v)
+
+
+class _SourceEntry(_Strict):
+    robot: str
+    session: str
+
+    @field_validator("robot", "session", mode="before")
+    @classmethod
+    def _text(cls, v: Any) -> Any:
+        return _clean(v)
+
+
 class _MapFile(_Strict):
-    artmap_map: Literal[1] = Field(description="schema version")
+    artmap_map: Literal[1, 2] = Field(description="schema version")
     frame_id: str = Field(min_length=1)
+    environment: _EnvironmentEntry | None = None
     created: str = ""
     generator: str = ""
     config: dict[str, Any] | None = None
+    sources: list[_SourceEntry] = Field(default_factory=list)
     artifacts: list[_ArtifactEntry] = Field(default_factory=list)
     tombstones: list[_TombstoneEntry] = Field(default_factory=list)
 
@@ -102,14 +136,29 @@ class _MapFile(_Strict):
 
 
 def map_to_dict(m: ArtifactMap) -> dict[str, Any]:
-    """Plain data of a map in the file schema (Python floats / ints / str only)."""
+    """Plain data of a map in the file schema (Python floats / ints / str only).
+
+    Provenance is written as a ``sources`` table (each distinct robot and session once) and
+    per artifact ``provenance: [[source index, observations], ...]``; only for the
+    artifacts in the map.
+    """
+    live = [m.provenance.get(a.id, ()) for a in m.artifacts]
+    keys = sorted({(p.robot, p.session) for entries in live for p in entries})
+    index = {k: i for i, k in enumerate(keys)}
+    artifacts = [artifact_to_dict(a) for a in m.artifacts]
+    for entry, entries in zip(artifacts, live, strict=True):
+        if entries:
+            entry["provenance"] = [[index[(p.robot, p.session)], p.observations] for p in entries]
+    env = m.environment
     return {
         "artmap_map": SCHEMA_VERSION,
         "frame_id": m.frame_id,
+        "environment": None if env is None else {"name": env.name, "map_sha256": env.map_sha256},
         "created": m.created,
         "generator": m.generator,
         "config": m.config,
-        "artifacts": [artifact_to_dict(a) for a in m.artifacts],
+        "sources": [{"robot": r, "session": s} for r, s in keys],
+        "artifacts": artifacts,
         "tombstones": [tombstone_to_dict(t) for t in m.tombstones],
     }
 
@@ -167,6 +216,13 @@ def map_from_dict(data: Any, source: str = "<data>") -> ArtifactMap:
         Tombstone(t.id, t.class_, t.position, t.radius, t.deleted_at, t.deleted_by, t.reason)
         for t in f.tombstones
     )
+    sources = [(e.robot, e.session) for e in f.sources]
+    provenance = {
+        a.id: tuple(Provenance(*sources[i], n) for i, n in a.provenance)
+        for a in f.artifacts
+        if a.provenance
+    }
+    env = f.environment
     return ArtifactMap(
         artifacts=artifacts,
         frame_id=f.frame_id,
@@ -175,6 +231,8 @@ def map_from_dict(data: Any, source: str = "<data>") -> ArtifactMap:
         config=f.config,
         tombstones=tombstones,
         schema_version=f.artmap_map,
+        environment=None if env is None else Environment(env.name, env.map_sha256),
+        provenance=provenance,
     )
 
 
@@ -189,15 +247,32 @@ def _validated(data: Any, source: str) -> _MapFile:
         raise MapFormatError(
             f"{source}: missing 'artmap_map' (the schema version); not an artmap map file?"
         )
-    if version != SCHEMA_VERSION:
+    if isinstance(version, bool) or version not in READ_VERSIONS:
         raise MapFormatError(
-            f"{source}: artmap_map: unsupported schema version {version!r} (this artmap reads {SCHEMA_VERSION})"
+            f"{source}: artmap_map: unsupported schema version {version!r} (this artmap reads "
+            f"{', '.join(map(str, READ_VERSIONS))})"
         )
+    if version == 1:
+        newer = [k for k in ("environment", "sources") if k in data]
+        newer += [
+            f"artifacts[{i}].provenance"
+            for i, a in enumerate(data.get("artifacts") or [])
+            if isinstance(a, dict) and "provenance" in a
+        ][:1]
+        if newer:
+            raise MapFormatError(f"{source}: {newer[0]}: not in schema version 1 (artmap_map: 2)")
     f = validated(_MapFile, data, MapFormatError, f"{source}: ")
     ids = [a.id for a in f.artifacts]
     if len(ids) != len(set(ids)):
         dup = sorted({i for i in ids if ids.count(i) > 1})
         raise MapFormatError(f"{source}: artifacts: duplicate id(s) {dup}")
+    for k, a in enumerate(f.artifacts):
+        bad = next((i for i, _ in a.provenance if i >= len(f.sources)), None)
+        if bad is not None:
+            raise MapFormatError(
+                f"{source}: artifacts[{k}].provenance: source {bad} is not in sources "
+                f"({len(f.sources)} given)"
+            )
     return f
 
 
@@ -211,8 +286,14 @@ class _Dumper(_SafeDumper):  # type: ignore[misc, valid-type]
     """Safe dumper (C when available) that writes lists of scalars inline (``position: [1.0, 2.0, 0.5]``)."""
 
 
+def _int_pair(x: Any) -> bool:
+    return isinstance(x, list) and len(x) == 2 and all(type(v) is int for v in x)
+
+
 def _represent_list(dumper: yaml.SafeDumper, data: list[Any]) -> yaml.Node:
-    flow = all(isinstance(x, (int, float, str)) for x in data) and len(data) <= 4
+    flow = (all(isinstance(x, (int, float, str)) for x in data) and len(data) <= 4) or (
+        bool(data) and all(_int_pair(x) for x in data)  # provenance: [[0, 21], [1, 4]]
+    )
     return dumper.represent_sequence("tag:yaml.org,2002:seq", data, flow_style=flow)
 
 
