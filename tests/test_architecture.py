@@ -35,6 +35,9 @@ LIBRARY: dict[str, set[str]] = {
     "artmap.run": {"artmap.core"},
     "artmap.io": {"artmap.core", "artmap.config", "artmap.run"},
     "artmap.editing": {"artmap.core", "artmap.config"},
+    # running independent tasks (a process pool, Ray): the standard library only, so the
+    # simulator's experiment and the command line share it without depending on each other
+    "artmap.parallel": set(),
     # the facade: the core pipeline plus the config and map saving
     "artmap.mapper": {"artmap.core", "artmap.config", "artmap.io"},
     # the package's public API (re-exports)

@@ -15,6 +15,13 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from artmap.cli.parallel_options import (
+    CpusPerTaskOpt,
+    MemoryPerTaskOpt,
+    RayOpt,
+    RetriesOpt,
+    executor_from_options,
+)
 from artmap.cli.shared_options import MapperConfigOpt, OutFolderOpt, ThreadsOpt
 from artmap.core.types import SensorSetup
 from artmap.io.atomic import atomic_write_text
@@ -302,11 +309,19 @@ def experiment(
     config: MapperConfigOpt = None,
     pictures: PicturesOpt = True,
     baseline: BaselineOpt = None,
+    ray: RayOpt = None,
+    cpus_per_task: CpusPerTaskOpt = 1.0,
+    memory_per_task: MemoryPerTaskOpt = None,
+    retries: RetriesOpt = 0,
     max_frames: HiddenMaxFramesOpt = None,
 ) -> None:
     """The paper's protocol: worlds x seeds x (camera, lidar, fusion), per profile;
     prints Table I beside the paper's figures, and per world the tuning and held-out
-    seeds apart (mean and 95 % interval across seeds)."""
+    seeds apart (mean and 95 % interval across seeds).
+
+    One task per simulation, in --workers local processes or on Ray (--ray); each writes
+    its folder as it finishes, so a killed experiment rerun with the same --out skips the
+    simulations already done."""
     from artmap.io.output import writable_folder, writing
     from artmap.sim import experiment as exp
     from artmap.sim.output import write_run_files
@@ -323,13 +338,15 @@ def experiment(
         load_profile(p)
     cfg = _config(config)
     base = _config(baseline) if baseline is not None else None
+    executor = executor_from_options(workers, ray, cpus_per_task, memory_per_task, retries)
     writable_folder(out)  # before the runs (minutes to hours), not after them
     tasks = exp.make_tasks(
         out, worlds=world_list, seeds=seed_list, profiles=profile_list, config=cfg,
         workers=workers, pictures=pictures, baseline=base, max_frames=max_frames,
+        nthreads=max(1, round(cpus_per_task)) if ray is not None or workers > 1 else 0,
     )  # fmt: skip
     t0 = time.perf_counter()
-    res = _run_experiment(tasks, workers, tuning)
+    res = _run_experiment(tasks, executor, tuning)
     command = _command_line("artmap experiment")
     _print_experiment(res, len(tasks) // len(profile_list))
     with writing(out):
@@ -346,19 +363,26 @@ def experiment(
     console.print(f"saved to {out} (report.md, summary.json, found.png, one folder per run)")
 
 
-def _run_experiment(tasks: list[Any], workers: int, tuning: Any) -> Any:
-    """``run_experiment`` with a progress bar that names the last run done."""
+def _run_experiment(tasks: list[Any], executor: Any, tuning: Any) -> Any:
+    """``run_experiment`` with a progress bar over the whole job that names the last run
+    done (and how many were done already, by an earlier run into the same --out)."""
     from artmap.sim import experiment as exp
 
     with _progress("{task.fields[last]}") as progress:
-        bar = progress.add_task("experiment", total=len(tasks), last="")
+        name = f"experiment ({executor.name})"
+        bar = progress.add_task(name, total=len(tasks), last="")
+        resumed = 0
 
         def done(r, i: int, n: int) -> None:  # type: ignore[no-untyped-def]
-            f = r.evaluations.get("fusion")
-            last = f"{r.task.label}: fusion {f.found}/{f.objects}" if f else r.task.label
-            progress.update(bar, completed=i, last=last)
+            nonlocal resumed
+            resumed += r.resumed
+            s = "fusion" if "fusion" in r.evaluations else next(iter(r.evaluations), None)
+            f = r.evaluations.get(s) if s else None
+            last = f"{r.task.label}: {s} {f.found}/{f.objects}" if f else r.task.label
+            was = f"; {resumed} done before" if resumed else ""
+            progress.update(bar, completed=i, last=last + was)
 
-        return exp.run_experiment(tasks, workers=workers, on_done=done, tuning_seeds=tuning)
+        return exp.run_experiment(tasks, executor=executor, on_done=done, tuning_seeds=tuning)
 
 
 def _print_experiment(res: Any, runs_per_profile: int) -> None:

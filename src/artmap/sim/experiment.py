@@ -16,10 +16,10 @@ figure: of the objects detected >= 10 times from 15-25 m, the share found
 
 from __future__ import annotations
 
+import dataclasses
 import logging
-import os
+import pickle
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -28,6 +28,7 @@ from artmap.config import ArtmapConfig, config_from_dict, config_to_dict
 from artmap.errors import InputError
 from artmap.eval.metrics import RunEvaluation, aggregate
 from artmap.eval.stats import SeedSummary, seed_summary
+from artmap.parallel import Executor, make_executor, run_all
 
 log = logging.getLogger(__name__)
 
@@ -36,6 +37,10 @@ BASELINE = "fusion-baseline"  # the setup name of ``--baseline``'s fusion mapper
 #: the seeds artmap's parameters were tuned on (benchmarks/experiment_targets.md)
 TUNING_SEEDS: tuple[int, ...] = (0, 1, 2, 3, 4)
 TUNING, HELD_OUT = "tuning", "held-out"  # the two seed splits
+#: a finished task's record in its folder (written last, atomically): what a rerun with the
+#: same ``--out`` reads instead of running the task again
+RESULT_FILE = "task-result.pkl"
+RESULT_FORMAT = 1
 
 
 def parse_seeds(text: str, what: str = "seeds") -> tuple[int, ...]:
@@ -92,6 +97,8 @@ class Task:
     pictures: bool = True
     baseline: dict[str, Any] | None = None  # a second fusion config, mapped as BASELINE
     max_frames: int | None = None  # stop each simulation after this many frames (tests)
+    #: more mappers on the same frames, name -> full config (a sweep's variants)
+    variants: dict[str, dict[str, Any]] | None = None
 
     @property
     def label(self) -> str:
@@ -104,12 +111,27 @@ class TaskResult:
     evaluations: dict[str, RunEvaluation]
     frames: int
     seconds: float
+    resumed: bool = False  # read from an earlier run's RESULT_FILE, not computed now
+
+
+def _variant_configs(task: Task) -> dict[str, ArtmapConfig]:
+    """The task's extra mappers: the baseline (as fusion), then the sweep variants."""
+    variants = {}
+    if task.baseline is not None:
+        variants[BASELINE] = config_from_dict(
+            {**task.baseline, "sensors": "fusion"}, "<baseline config>"
+        )
+    for name, data in (task.variants or {}).items():
+        variants[name] = config_from_dict(data, f"<variant {name}>")
+    return variants
 
 
 def run_task(task: Task) -> TaskResult:
-    """Simulate one task and write its outputs (runs in a worker process)."""
+    """Simulate one task and write its outputs, then its :data:`RESULT_FILE` (runs in a
+    worker process)."""
     import time
 
+    from artmap.io.atomic import atomic_write_bytes
     from artmap.sim.output import write_setup
     from artmap.sim.profile import load_profile
     from artmap.sim.run import simulate
@@ -117,11 +139,7 @@ def run_task(task: Task) -> TaskResult:
 
     t0 = time.perf_counter()
     cfg = config_from_dict(task.config, "<experiment config>") if task.config else None
-    variants = {}
-    if task.baseline is not None:
-        variants[BASELINE] = config_from_dict(
-            {**task.baseline, "sensors": "fusion"}, "<baseline config>"
-        )
+    variants = _variant_configs(task)
     run = simulate(
         load_world(task.world),
         load_profile(task.profile),
@@ -136,7 +154,41 @@ def run_task(task: Task) -> TaskResult:
         s: write_setup(Path(task.out) / s, run, s, picture=task.pictures, metric=task.metric)
         for s in (*task.setups, *variants)
     }
-    return TaskResult(task, evs, run.frames, time.perf_counter() - t0)
+    result = TaskResult(task, evs, run.frames, time.perf_counter() - t0)
+    record = {"format": RESULT_FORMAT, "task": task, "result": result}
+    atomic_write_bytes(Path(task.out) / RESULT_FILE, pickle.dumps(record, protocol=5))
+    return result
+
+
+def load_done(task: Task) -> TaskResult | None:
+    """The result of ``task`` from an earlier run, when its :data:`RESULT_FILE` is complete
+    and valid: readable, of this format, for the same task (the ray-casting threads may
+    differ: they change no result) and with every configuration's ``evaluation.json`` on
+    disk. None otherwise (the task runs again)."""
+    path = Path(task.out) / RESULT_FILE
+    if not path.is_file():
+        return None
+    try:
+        record = pickle.loads(path.read_bytes())
+        old, result = record["task"], record["result"]
+        ok = (
+            record.get("format") == RESULT_FORMAT
+            and isinstance(result, TaskResult)
+            and dataclasses.replace(old, nthreads=task.nthreads) == task
+            and set(result.evaluations) == {*task.setups, *_variant_names(task)}
+            and all((Path(task.out) / s / "evaluation.json").is_file() for s in result.evaluations)
+        )
+    except Exception as exc:  # a truncated or foreign file, a class changed since: redo
+        log.info("%s: %s; the task runs again", path, type(exc).__name__)
+        return None
+    if not ok:
+        log.info("%s is for another task or incomplete; the task runs again", path)
+        return None
+    return dataclasses.replace(result, task=task, resumed=True)
+
+
+def _variant_names(task: Task) -> list[str]:
+    return ([BASELINE] if task.baseline is not None else []) + list(task.variants or {})
 
 
 #: ``splits[profile][world][split][setup]``: the seed split summaries
@@ -169,15 +221,22 @@ def make_tasks(
     pictures: bool = True,
     baseline: ArtmapConfig | None = None,
     max_frames: int | None = None,
+    variants: dict[str, ArtmapConfig] | None = None,
+    nthreads: int | None = None,
 ) -> list[Task]:
     """The protocol's tasks; each writes into ``out/<profile>/<world>-s<seed>/<setup>/``.
 
     ``baseline``: a second fusion configuration mapped on the same frames (e.g. the paper's
-    pipeline), written and reported as the setup ``fusion-baseline``.
+    pipeline), written and reported as the setup ``fusion-baseline``. ``variants``: more
+    mappers on the same frames, name -> config (a sweep; each written as a setup of its
+    name). ``nthreads``: ray-casting threads per task (None: 1 with several workers, else
+    all cores).
     """
     data = config_to_dict(config) if config is not None else None
     base = config_to_dict(baseline) if baseline is not None else None
-    nthreads = 1 if workers > 1 else 0
+    more = {k: config_to_dict(v) for k, v in variants.items()} if variants else None
+    if nthreads is None:
+        nthreads = 1 if workers > 1 else 0
     return [
         Task(
             world=w,
@@ -191,6 +250,7 @@ def make_tasks(
             pictures=pictures,
             baseline=base,
             max_frames=max_frames,
+            variants=more,
         )
         for p in profiles
         for w in worlds
@@ -204,28 +264,25 @@ def run_experiment(
     workers: int = 2,
     on_done: Callable[[TaskResult, int, int], None] | None = None,
     tuning_seeds: Sequence[int] = TUNING_SEEDS,
+    executor: Executor | None = None,
+    resume: bool = True,
 ) -> ExperimentResult:
-    """Run the tasks (in ``workers`` processes; 1: in this process) and aggregate;
-    seeds in ``tuning_seeds`` are summarised apart from the held-out ones."""
-    results: list[TaskResult] = []
-    workers = max(1, min(workers, len(tasks), os.cpu_count() or 1))
-    if workers == 1:
-        for t in tasks:
-            results.append(run_task(t))
-            if on_done:
-                on_done(results[-1], len(results), len(tasks))
-    else:
-        # one process per task: a task's results never depend on which tasks ran before it
-        # in the same worker (the camera kernel's per-thread work buffers keep their size
-        # between calls, and the voxel path they allow changes the last bits of a centroid)
-        with ProcessPoolExecutor(max_workers=workers, max_tasks_per_child=1) as pool:
-            futures = [pool.submit(run_task, t) for t in tasks]
-            for fut in as_completed(futures):
-                results.append(fut.result())
-                if on_done:
-                    on_done(results[-1], len(results), len(tasks))
-    order = {t.out: i for i, t in enumerate(tasks)}
-    results.sort(key=lambda r: order[r.task.out])
+    """Run the tasks and aggregate; seeds in ``tuning_seeds`` are summarised apart from the
+    held-out ones.
+
+    Args:
+        executor: where the tasks run (:mod:`artmap.parallel`); None: the ``local`` pool of
+            ``workers`` processes (1: in this process). One process per task either way: a
+            task's results never depend on which tasks ran before it in the same worker.
+        resume: a task whose folder holds a valid :data:`RESULT_FILE` of an earlier run is
+            not run again (:func:`load_done`); its result is read back.
+
+    Raises:
+        artmap.parallel.TaskError: tasks failed after their retries (the others' results
+            are written; a rerun with the same folders redoes only the failed ones).
+    """
+    ex = executor if executor is not None else make_executor("local", workers=workers)
+    results = run_all(ex, run_task, tasks, done=load_done if resume else None, on_done=on_done)
     agg, byw = summarize(results)
     tuning = tuple(tuning_seeds)
     return ExperimentResult(results, agg, byw, summarize_splits(results, tuning), tuning)
