@@ -40,7 +40,8 @@ app = typer.Typer(
     rich_markup_mode=None,  # help texts hold "[m]", "[s]", "[map]": not markup
     epilog="Errors are one line and an exit code: 2 usage error or bad input, 3 config, "
     "4 map file, 5 estimation, 6 dependency, 7 perception / recording / simulation, "
-    "8 evaluation, 9 an output that cannot be written (or another I/O error), 130 interrupted.",
+    "8 evaluation, 9 an output that cannot be written (or another I/O error), 10 a parallel "
+    "job (tasks failed after their retries, Ray out of reach), 130 interrupted.",
 )
 config_app = typer.Typer(
     help="Show and check configurations.", no_args_is_help=True, rich_markup_mode=None
@@ -347,10 +348,13 @@ def main(argv: list[str] | None = None) -> int:
     :class:`~artmap.errors.ArtmapError` subclass otherwise (README, "Errors"): 3
     config, 4 map file, 5 estimation, 6 dependency, 7 perception / recording /
     simulation, 8 evaluation, 9 an output that cannot be written (or another I/O
-    error); 130 interrupted.
+    error), 10 a parallel job (:class:`~artmap.parallel.ParallelError`); 130 interrupted.
     """
+    from artmap.cli.parallel_options import ray_flag_argv  # a bare --ray: a local Ray
+
+    args = ray_flag_argv(sys.argv[1:] if argv is None else list(argv))
     try:
-        rv = app(args=argv, prog_name="artmap", standalone_mode=False)
+        rv = app(args=args, prog_name="artmap", standalone_mode=False)
     except ArtmapError as exc:
         _error_line(str(exc))
         return exc.exit_code
