@@ -205,6 +205,43 @@ class LiveConfig(_Model):
     )
 
 
+class IdentityConfig(_Model):
+    """Where a map belongs and who made it: the map file's ``environment`` and each artifact's
+    provenance (``docs/map_format.md``). ``artmap merge`` refuses maps of different
+    environments."""
+
+    robot: str = Field(
+        "robot", min_length=1, max_length=200, description="the robot's name, in the provenance"
+    )
+    session: str = Field(
+        "",
+        max_length=200,
+        description="the session's name in the provenance ('': the run's start time, UTC "
+        "ISO 8601 to the second, e.g. 2026-12-23T20:15:37Z)",
+    )
+    environment: str = Field(
+        "",
+        max_length=200,
+        description="the environment's name ('': the stem of occupancy_map when one is "
+        "given, else the map's environment is unknown)",
+    )
+    occupancy_map: str = Field(
+        "",
+        description="a map_server YAML (+ its image) of the environment: their SHA-256 "
+        "goes into the map's environment id ('': none)",
+    )
+
+    @field_validator("robot", "session", "environment")
+    @classmethod
+    def _one_line(cls, v: str) -> str:
+        from artmap.core.artifact_map import text_problem
+
+        problem = text_problem(v)
+        if problem:
+            raise ValueError(problem)
+        return v
+
+
 class ArtmapConfig(BaseModel):
     """Everything that shapes a mapping run.
 
@@ -218,6 +255,7 @@ class ArtmapConfig(BaseModel):
         camera, lidar: per-sensor centroid estimation; fusion: Eq. (4)-(5); manager: Section III-B.
         recording: topics, frames, matching, depth and checkpoints of ``artmap map`` and the
             live node; live: the live node's own options (topics, sync, segmenter, rates).
+        identity: robot, session and environment written into the map (provenance).
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -235,6 +273,7 @@ class ArtmapConfig(BaseModel):
     uncertainty: UncertaintyParams = Field(default_factory=UncertaintyParams)
     recording: RecordingConfig = Field(default_factory=RecordingConfig)
     live: LiveConfig = Field(default_factory=LiveConfig)
+    identity: IdentityConfig = Field(default_factory=IdentityConfig)
 
     @model_validator(mode="after")
     def _cross_checks(self) -> ArtmapConfig:
@@ -282,13 +321,13 @@ def load_config(path: str | Path) -> ArtmapConfig:
 
 
 #: the entry points' sections: left out of :func:`config_to_dict` while at their defaults
-ENTRY_POINT_SECTIONS = ("recording", "live")
+ENTRY_POINT_SECTIONS = ("recording", "live", "identity")
 
 
 def config_to_dict(config: ArtmapConfig) -> dict[str, Any]:
     """Plain JSON/YAML-able data of a config (round-trips through :func:`config_from_dict`).
 
-    The entry points' sections (``recording``, ``live``) are left out while they hold their
+    The entry points' sections (``recording``, ``live``, ``identity``) are left out while they hold their
     defaults, so a map's ``config:`` and a run's ``config.yaml`` show only what shaped it.
     """
     data = config.model_dump(mode="json")

@@ -12,8 +12,8 @@ import logging
 import time
 from pathlib import Path
 
-from artmap.config import ArtmapConfig, config_to_dict
-from artmap.core.artifact_map import ArtifactMap
+from artmap.config import ArtmapConfig, IdentityConfig, config_to_dict
+from artmap.core.artifact_map import ArtifactMap, Environment, utc_stamp
 from artmap.core.pipeline import ArtifactsMapper, MapperStats
 from artmap.core.types import Artifact
 from artmap.errors import ArtmapError, OutputError
@@ -46,6 +46,12 @@ class Mapper(ArtifactsMapper):
         self.last_checkpoint: Path | None = None
         #: frames seen when it was written
         self.last_checkpoint_frames = 0
+        identity = self.config.identity
+        #: (robot, session) written as every artifact's provenance (``identity``)
+        self.source = (identity.robot, identity.session or utc_stamp())
+        #: the map's environment (``identity``; None: unknown); a caller that knows the
+        #: run's occupancy map may set it
+        self.environment = environment_of(identity)
 
     def to_map(
         self,
@@ -56,10 +62,14 @@ class Mapper(ArtifactsMapper):
     ) -> ArtifactMap:
         from artmap._version import __version__
 
-        return super().to_map(
-            frame_id=frame_id or self.frame_id,
-            config=config if config is not None else config_to_dict(self.config),
-            generator=generator or f"artmap {__version__}",
+        return (
+            super()
+            .to_map(
+                frame_id=frame_id or self.frame_id,
+                config=config if config is not None else config_to_dict(self.config),
+                generator=generator or f"artmap {__version__}",
+            )
+            .stamped(self.environment, self.source)
         )
 
     def save(self, path: str | Path) -> Path:
@@ -113,6 +123,21 @@ class Mapper(ArtifactsMapper):
             else:
                 kept = "no checkpoint was written"
             raise error(f"cannot save the map to {path}: {_cause(exc)}; {kept}") from None
+
+
+def environment_of(identity: IdentityConfig) -> Environment | None:
+    """The environment ``identity`` names: ``environment`` (or the stem of ``occupancy_map``)
+    with the occupancy map's SHA-256 when one is given; None when neither is set.
+
+    Raises:
+        MapFormatError: ``occupancy_map`` cannot be read.
+    """
+    if not identity.occupancy_map:
+        return Environment(identity.environment) if identity.environment else None
+    from artmap.io.occupancy_map import occupancy_sha256
+
+    path = Path(identity.occupancy_map)
+    return Environment(identity.environment or path.stem, occupancy_sha256(path))
 
 
 def _cause(exc: BaseException) -> str:

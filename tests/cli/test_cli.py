@@ -70,7 +70,7 @@ def test_example_writes_map_config_and_version(tmp_path: Path) -> None:
 
 def test_show_rejects_a_bad_map(tmp_path: Path) -> None:
     p = tmp_path / "m.yaml"
-    p.write_text("artmap_map: 2\nframe_id: map\n")
+    p.write_text("artmap_map: 99\nframe_id: map\n")
     res = artmap("show", str(p))
     assert res.returncode == 4 and "unsupported schema version" in res.stderr
 

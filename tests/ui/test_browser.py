@@ -176,7 +176,7 @@ def test_stale_tab_and_bad_input_errors_show_on_the_page(
     b.close()
 
     # an artifacts file of an unknown version, and an occupancy map whose image is missing
-    files["artifacts"].write_text(ARTIFACTS_YAML.replace("artmap_map: 1", "artmap_map: 2"))
+    files["artifacts"].write_text(ARTIFACTS_YAML.replace("artmap_map: 1", "artmap_map: 99"))
     bad_map = write_occupancy(tmp_path, image="missing.pgm", write_image=False)
     try:
         load_occupancy(bad_map)
@@ -184,8 +184,8 @@ def test_stale_tab_and_bad_input_errors_show_on_the_page(
         occupancy_error = str(exc)
     url = serve(make_editor(), occupancy_error=occupancy_error)
     c = _open(browser, url)
-    c.wait_for_selector("#banner:has-text('unsupported schema version 2')")
+    c.wait_for_selector("#banner:has-text('unsupported schema version 99')")
     assert "missing.pgm" in c.inner_text("#activity")
     assert c.locator("#list li").count() == 0 and c.is_disabled("#goto")
     c.close()
-    assert "artmap_map: 2" in files["artifacts"].read_text()
+    assert "artmap_map: 99" in files["artifacts"].read_text()

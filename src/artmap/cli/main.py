@@ -213,6 +213,12 @@ def show(
 def merge(
     base: Annotated[Path, typer.Argument(help="The existing (operator-edited) map.")],
     update: Annotated[Path, typer.Argument(help="A later run's map.")],
+    more: Annotated[
+        list[Path] | None,
+        typer.Argument(
+            help="More maps: a fleet merge of all of them (needs --out).", show_default=False
+        ),
+    ] = None,
     out: Annotated[
         Path | None,
         typer.Option(
@@ -222,27 +228,80 @@ def merge(
     distance_factor: Annotated[
         float, typer.Option(min=0.0, help="Overlap: XY distance < factor x (r_a + r_b).")
     ] = 1.0,
+    fleet: Annotated[
+        bool, typer.Option("--fleet", help="Fleet merge even for two maps (needs --out).")
+    ] = False,
+    force: Annotated[
+        bool, typer.Option("--force", help="Merge maps of different environments anyway.")
+    ] = False,
 ) -> None:
-    """Merge a later run into a map: overlapping artifacts fuse, deleted ones stay deleted."""
-    from artmap.core.artifact_map import merge_maps
-    from artmap.errors import MapFormatError
-    from artmap.io.map_yaml import load_map, save_map
-    from artmap.io.output import writable_parent, writing
+    """Merge maps: overlapping artifacts fuse, deleted ones stay deleted.
 
-    writable_parent(out or base)
-    try:
-        merged, report = merge_maps(
-            load_map(base), load_map(update), distance_factor=distance_factor
+    Two maps: a later run (UPDATE) into a map (BASE), BASE's ids kept. Three or more (or
+    --fleet): a fleet merge of all maps of one environment in one pass, into --out.
+    """
+    from artmap.io.map_yaml import load_map
+    from artmap.io.output import writable_parent
+
+    paths = [base, update, *(more or [])]
+    if (len(paths) > 2 or fleet) and out is None:
+        raise typer.BadParameter(
+            f"--out FLEET.yaml is needed to merge {len(paths)} maps in one pass",
+            param_hint="'--out'",
         )
-    except ValueError as exc:
-        if isinstance(exc, ArtmapError):
-            raise
-        raise MapFormatError(str(exc)) from None
+    writable_parent(out or base)
+    maps = [load_map(p) for p in paths]
+    if len(paths) > 2 or fleet:
+        _merge_fleet(paths, maps, out, distance_factor, force)  # type: ignore[arg-type]
+    else:
+        _merge_two(paths, maps, out, distance_factor, force)
+
+
+def _warn(lines: tuple[str, ...]) -> None:
+    for line in lines:
+        err_console.print(f"[yellow]warning:[/] {escape(line)}", highlight=False, soft_wrap=True)
+
+
+def _merge_two(paths: list[Path], maps: list, out: Path | None, factor: float, force: bool) -> None:
+    """``artmap merge BASE UPDATE``: :func:`artmap.core.artifact_map.merge_maps`."""
+    from artmap.core.artifact_map import merge_maps
+    from artmap.io.map_yaml import save_map
+    from artmap.io.output import writing
+
+    base = paths[0]
+    merged, report = merge_maps(
+        maps[0], maps[1], distance_factor=factor, force=force, names=(str(paths[0]), str(paths[1]))
+    )
+    _warn(report.warnings)
     with writing(out or base):
         target = save_map(merged, out or base, backup=out is None)
     console.print(
         f"{len(report.fused)} fused, {len(report.added)} added, {len(report.suppressed)} "
         f"suppressed by tombstones -> {len(merged.artifacts)} artifacts in {target}"
+    )
+
+
+def _merge_fleet(paths: list[Path], maps: list, out: Path, factor: float, force: bool) -> None:
+    """``artmap merge MAP... --out FLEET``: :func:`artmap.core.fleet.merge_fleet`."""
+    from artmap.core.fleet import merge_fleet
+    from artmap.io.map_yaml import save_map
+    from artmap.io.output import writing
+
+    merged, report = merge_fleet(
+        maps,
+        names=[str(p) for p in paths],
+        distance_factor=factor,
+        force=force,
+        generator=f"artmap {__version__} merge",
+    )
+    _warn(report.warnings)
+    with writing(out):
+        target = save_map(merged, out)
+    env = "unknown environment" if merged.environment is None else merged.environment.id
+    console.print(
+        f"{len(paths)} maps, {report.artifacts_in} artifacts: {report.merges} fused, "
+        f"{len(report.suppressed)} suppressed by tombstones -> {len(merged.artifacts)} "
+        f"artifacts ({env}) in {target}"
     )
 
 

@@ -176,6 +176,15 @@ class ArtifactMap:
             provenance=provenance,
         )
 
+    def stamped(self, environment: Environment | None, source: tuple[str, str]) -> ArtifactMap:
+        """A copy in ``environment`` whose every artifact came from ``source`` (robot,
+        session) with all its observations: a mapping run's own map."""
+        robot, session = source
+        provenance = {
+            a.id: (Provenance(robot, session, int(a.observations)),) for a in self.artifacts
+        }
+        return replace(self, environment=environment, provenance=provenance)
+
     def get(self, artifact_id: int) -> Artifact | None:
         """The artifact with ``artifact_id``, or None."""
         return next((a for a in self.artifacts if a.id == artifact_id), None)

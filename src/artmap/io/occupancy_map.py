@@ -47,3 +47,64 @@ def save_occupancy(grid: OccupancyMap, path: str | Path) -> Path:
     image = yaml_path.with_suffix(".pgm")
     atomic_write_bytes(image, pgm_bytes(grid))
     return atomic_write_text(yaml_path, occupancy_yaml(grid, image.name))
+
+
+def _sha256(meta: dict[str, object], image: bytes) -> str:
+    """The identity hash: SHA-256 of a fixed tag, the geometry metadata as canonical JSON
+    (sorted keys, floats) and the image file's bytes."""
+    import hashlib
+    import json
+
+    h = hashlib.sha256(b"artmap occupancy map 1\n")
+    h.update(json.dumps(meta, sort_keys=True).encode("ascii") + b"\n")
+    h.update(image)
+    return h.hexdigest()
+
+
+def _meta(resolution: float, origin: object, negate: object, occ: float, free: float) -> dict:
+    x, y, yaw = (float(v) for v in origin)  # type: ignore[attr-defined]
+    return {
+        "resolution": float(resolution),
+        "origin": [x, y, yaw],
+        "negate": int(bool(negate)),
+        "occupied_thresh": float(occ),
+        "free_thresh": float(free),
+    }
+
+
+def grid_sha256(grid: OccupancyMap) -> str:
+    """:func:`occupancy_sha256` of the files :func:`save_occupancy` writes for ``grid``,
+    without writing them."""
+    x, y, yaw = (round(v, 9) for v in grid.origin)
+    meta = _meta(grid.resolution, (x, y, yaw), 0, OCCUPIED_THRESH, FREE_THRESH)
+    return _sha256(meta, pgm_bytes(grid))
+
+
+def occupancy_sha256(path: str | Path) -> str:
+    """The hex SHA-256 identifying a map_server map: its image file's bytes and the YAML's
+    geometry (``resolution``, ``origin``, ``negate``, ``occupied_thresh``, ``free_thresh``;
+    not the image's file name, so a renamed copy keeps its identity).
+
+    Raises:
+        MapFormatError: the YAML or its image cannot be read (one line naming the file).
+    """
+    from artmap.errors import MapFormatError
+    from artmap.io.yamlfile import read_yaml_file
+
+    p = Path(path).expanduser()
+    data = read_yaml_file(p, MapFormatError, "occupancy map")
+    image = data.get("image") if isinstance(data, dict) else None
+    if not isinstance(image, str) or not image:
+        raise MapFormatError(f"{p}: not a map_server YAML (no 'image')")
+    image_path = Path(image) if Path(image).is_absolute() else p.parent / image
+    try:
+        pixels = image_path.read_bytes()
+        meta = _meta(
+            data["resolution"], data["origin"], data.get("negate", 0),
+            data.get("occupied_thresh", OCCUPIED_THRESH), data.get("free_thresh", FREE_THRESH),
+        )  # fmt: skip
+    except OSError as exc:
+        raise MapFormatError(f"{p}: cannot read image {image_path}: {exc.strerror}") from None
+    except (KeyError, TypeError, ValueError) as exc:
+        raise MapFormatError(f"{p}: bad map_server geometry ({exc!r})") from None
+    return _sha256(meta, pixels)
