@@ -7,11 +7,14 @@ from pathlib import Path
 import pytest
 
 from artmap.parallel import Resources, TaskError, make_executor, run_all
+from tests._ray import local_ray  # noqa: F401 (the fixture below)
 
 from . import _tasks
 
+pytestmark = pytest.mark.usefixtures("local_ray")  # one Ray for the module
 
-def test_results_in_item_order_each_task_in_its_own_process(local_ray, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+
+def test_results_in_item_order_each_task_in_its_own_process(tmp_path: Path) -> None:
     items = [(str(tmp_path / f"m{i}"), i, "ok") for i in range(4)]
     out = run_all(make_executor("ray"), _tasks.flaky, items)
     assert [x for x, _ in out] == [0, 10, 20, 30]
@@ -19,7 +22,7 @@ def test_results_in_item_order_each_task_in_its_own_process(local_ray, tmp_path:
 
 
 @pytest.mark.parametrize("how", ["raise", "exit"])
-def test_a_task_that_fails_once_is_retried(local_ray, tmp_path: Path, how: str) -> None:  # type: ignore[no-untyped-def]
+def test_a_task_that_fails_once_is_retried(tmp_path: Path, how: str) -> None:
     """An exception (retry_exceptions) or a worker process that dies (max_retries): run
     again, and the job succeeds."""
     items = [(str(tmp_path / "a"), 1, "ok"), (str(tmp_path / "b"), 2, how)]
@@ -28,14 +31,14 @@ def test_a_task_that_fails_once_is_retried(local_ray, tmp_path: Path, how: str) 
     assert (tmp_path / "b").exists() and not (tmp_path / "a").exists()
 
 
-def test_without_retries_the_failure_is_reported(local_ray, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+def test_without_retries_the_failure_is_reported(tmp_path: Path) -> None:
     items = [(str(tmp_path / "a"), 1, "ok"), (str(tmp_path / "b"), 2, "raise")]
     with pytest.raises(TaskError) as info:
         run_all(make_executor("ray"), _tasks.flaky, items)
     assert info.value.failures == ((repr(items[1]), "RuntimeError: task 2 fails once"),)
 
 
-def test_memory_and_cpus_reach_ray(local_ray) -> None:  # type: ignore[no-untyped-def]
+def test_memory_and_cpus_reach_ray() -> None:
     ex = make_executor("ray", resources=Resources(cpus=2, memory_bytes=2**30, retries=3))
     assert ex._options() == {"num_cpus": 2, "max_retries": 3, "retry_exceptions": True,
                              "memory": 2**30, "max_calls": 1}  # fmt: skip

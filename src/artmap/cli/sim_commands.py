@@ -105,6 +105,15 @@ BaselineOpt = Annotated[
         "run as fusion on the same frames and reported as 'fusion-baseline'.",
     ),
 ]
+SweepOpt = Annotated[
+    Path | None,
+    typer.Option(
+        "--sweep",
+        help="A sweep file (docs/sweeps.md): a grid of config keys and values and/or named "
+        "overrides; every variant maps the same simulated frames; writes sweep.md, "
+        "sweep.png and sweep.json instead of the protocol's report.",
+    ),
+]
 HiddenMaxFramesOpt = Annotated[
     int | None, typer.Option(min=1, hidden=True, help="Frames per run (smoke tests).")
 ]
@@ -313,6 +322,7 @@ def experiment(
     cpus_per_task: CpusPerTaskOpt = 1.0,
     memory_per_task: MemoryPerTaskOpt = None,
     retries: RetriesOpt = 0,
+    sweep: SweepOpt = None,
     max_frames: HiddenMaxFramesOpt = None,
 ) -> None:
     """The paper's protocol: worlds x seeds x (camera, lidar, fusion), per profile;
@@ -338,19 +348,29 @@ def experiment(
         load_profile(p)
     cfg = _config(config)
     base = _config(baseline) if baseline is not None else None
+    swept = _load_sweep(sweep, cfg)
     executor = executor_from_options(workers, ray, cpus_per_task, memory_per_task, retries)
     writable_folder(out)  # before the runs (minutes to hours), not after them
     tasks = exp.make_tasks(
         out, worlds=world_list, seeds=seed_list, profiles=profile_list, config=cfg,
         workers=workers, pictures=pictures, baseline=base, max_frames=max_frames,
         nthreads=max(1, round(cpus_per_task)) if ray is not None or workers > 1 else 0,
+        setups=exp.SETUPS if swept is None else (), variants=swept and swept[1],
     )  # fmt: skip
     t0 = time.perf_counter()
     res = _run_experiment(tasks, executor, tuning)
     command = _command_line("artmap experiment")
-    _print_experiment(res, len(tasks) // len(profile_list))
+    if swept is not None:
+        _print_sweep(res)
+    else:
+        _print_experiment(res, len(tasks) // len(profile_list))
     with writing(out):
-        exp.write_experiment(out, res, command)
+        if swept is not None:
+            from artmap.sim.sweep import write_sweep
+
+            write_sweep(out, swept[0], res, command)
+        else:
+            exp.write_experiment(out, res, command)
         write_run_files(
             out,
             cfg,
@@ -360,7 +380,30 @@ def experiment(
                 "seconds": round(time.perf_counter() - t0, 1),
             },
         )
-    console.print(f"saved to {out} (report.md, summary.json, found.png, one folder per run)")
+    files = "report.md, summary.json, found.png" if swept is None else "sweep.md/.json/.png"
+    console.print(f"saved to {out} ({files}, one folder per run)")
+
+
+def _load_sweep(path: Path | None, cfg: Any) -> tuple[Any, dict[str, Any]] | None:
+    """``--sweep``: the sweep and its variants' configs (None without ``--sweep``)."""
+    if path is None:
+        return None
+    from artmap.sim.experiment import BASELINE, SETUPS
+    from artmap.sim.sweep import check_variant_names, load_sweep
+
+    sw = load_sweep(path)
+    check_variant_names(list(sw.variants), [*SETUPS, BASELINE])
+    return sw, sw.configs(cfg)
+
+
+def _print_sweep(res: Any) -> None:
+    """Per profile: every variant's found / correct / error across the runs."""
+    from artmap.eval.report import seed_rich_table
+    from artmap.sim.sweep import summarize_sweep
+
+    per_profile, _ = summarize_sweep(res)
+    for prof, d in per_profile.items():
+        console.print(seed_rich_table(d, f"sweep, profile {prof} (mean ± 95 % interval)"))
 
 
 def _run_experiment(tasks: list[Any], executor: Any, tuning: Any) -> Any:

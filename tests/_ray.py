@@ -1,4 +1,9 @@
-"""A Ray on this machine (2 CPUs) for the module that asks for it; skipped without Ray."""
+"""A Ray on this machine for the tests that need one; skipped, with the reason, without Ray.
+
+Import the fixture into a test module (``from tests._ray import local_ray``): one Ray per
+module, 2 CPUs (two tasks at a time), stopped after the module. Ray's start takes seconds
+of both cores: run these modules one at a time.
+"""
 
 from __future__ import annotations
 
@@ -9,6 +14,7 @@ import pytest
 
 
 def ray_or_skip() -> Any:
+    """The ``ray`` module, or a skip naming why it cannot be imported."""
     try:
         import ray
     except Exception as exc:  # not installed, or installed but unloadable
@@ -21,7 +27,7 @@ def ray_or_skip() -> Any:
 
 @pytest.fixture(scope="module")
 def local_ray() -> Iterator[Any]:
-    """``ray.init(num_cpus=2)``: two workers at a time, stopped after the module."""
+    """``ray.init(num_cpus=2)``: a local cluster of two worker slots for the module."""
     ray = ray_or_skip()
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
