@@ -9,7 +9,8 @@ Schema (YAML, ``docs/evaluation.md``)::
       - {id: 1, class: couch, position: [x, y, z], radius: 1.1,
          size: [0.9, 2.0, 0.85], yaw: 0.3,           # optional
          detections: 12, detected_range: [2.1, 9.8],  # optional, from the simulator
-         detections_far: 4}                           # optional: detections at 15-25 m
+         detections_far: 4,                           # optional: detections at 15-25 m
+         path: [[x, y], ...]}                         # optional: a moving object's walk
     walls: [{from: [x, y], to: [x, y], thickness: 0.1}]   # optional
     floor: {min: [x, y], max: [x, y]}                     # optional
     trajectory: [[x, y], ...]                             # optional
@@ -50,6 +51,7 @@ class _Obj(_Strict):
     detections: int | None = Field(None, ge=0)
     detected_range: tuple[float, float] | None = None
     detections_far: int | None = Field(None, ge=0)
+    path: list[tuple[float, float]] | None = Field(None, min_length=2)
 
     @field_validator("position")
     @classmethod
@@ -90,6 +92,11 @@ class GroundTruthObject:
     ``detected_range`` (min / max camera-to-centroid distance over those frames [m]) and
     ``detections_far`` (how many of those frames were at a distance within
     :data:`FAR_RANGE`, 15-25 m). None: not recorded (files from before, or not simulated).
+
+    ``path``: a moving object's walk, the (x, y) corners of one cycle [m, map frame]
+    (``position`` is where it starts); None: it stands still. The evaluation counts a moving
+    object neither as found nor as missed, and an artifact within its radius of the path
+    as neither correct nor false (:func:`artmap.eval.metrics.evaluate`).
     """
 
     id: int
@@ -101,6 +108,11 @@ class GroundTruthObject:
     detections: int | None = None
     detected_range: tuple[float, float] | None = None
     detections_far: int | None = None
+    path: tuple[tuple[float, float], ...] | None = None
+
+    @property
+    def moving(self) -> bool:
+        return self.path is not None
 
 
 @dataclass(frozen=True)
@@ -134,6 +146,8 @@ class GroundTruth:
                 d["detected_range"] = [round(float(x), 3) for x in o.detected_range]
             if o.detections_far is not None:
                 d["detections_far"] = int(o.detections_far)
+            if o.path is not None:
+                d["path"] = [[round(float(x), 4), round(float(y), 4)] for x, y in o.path]
             objs.append(d)
         out: dict[str, Any] = {"artmap_ground_truth": 1, "frame_id": self.frame_id}
         if self.world is not None:
@@ -172,6 +186,7 @@ def ground_truth_from_dict(data: Any, source: str = "<data>") -> GroundTruth:
             detections=o.detections,
             detected_range=o.detected_range,
             detections_far=o.detections_far,
+            path=None if o.path is None else tuple(o.path),
         )
         for i, o in enumerate(f.objects)
     )

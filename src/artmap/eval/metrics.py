@@ -23,6 +23,13 @@ the simulator records per track; None without it).
 ``FAR_MIN_DETECTIONS`` (10) times from 15-25 m (``detections_far``,
 :data:`artmap.eval.groundtruth.FAR_RANGE`); ``far_found`` of them were found.
 
+*Moving objects* (a ground-truth object with a ``path``, e.g. a person walking): it has no
+one place to be mapped at, so it is left out of the objects (neither found nor missed),
+and an artifact within its radius of its path (in the floor plane) and within no standing
+object's radius is left out of the artifacts (neither correct nor a false positive): the
+manager may keep, move or drop it. They are counted in ``moving_objects`` and
+``moving_artifacts``.
+
 Distances are measured in the floor plane (``metric="xy"``, default: maps are
 2-dmat plans and the paper's final merge is on the XY plane) or in 3-dmat (``"xyz"``).
 """
@@ -95,6 +102,8 @@ class RunEvaluation:
     far_found: int | None = None
     outcomes: tuple[ArtifactOutcome, ...] = ()
     object_found: dict[int, bool] = field(default_factory=dict)
+    moving_objects: int = 0
+    moving_artifacts: int = 0
 
     @property
     def found_pct(self) -> float:
@@ -150,6 +159,8 @@ class RunEvaluation:
             "far_objects": self.far_objects,
             "far_found": self.far_found,
             "far_found_pct": num(self.far_found_pct),
+            "moving_objects": self.moving_objects,
+            "moving_artifacts": self.moving_artifacts,
         }
         if details:
             d["artifacts_detail"] = [
@@ -277,6 +288,8 @@ def evaluate(
     """
     if metric not in ("xy", "xyz"):
         raise EvaluationError(f"metric: expected 'xy' or 'xyz', got {metric!r}")
+    if any(o.path is not None for o in gt.objects):
+        return _evaluate_with_moving(artifacts, gt, metric, name, max_distances)
     objs = gt.objects
     n_a, n_o = len(artifacts), len(objs)
     a_pos = np.array([np.asarray(a.position, dtype=float) for a in artifacts]).reshape(n_a, 3)
@@ -317,6 +330,41 @@ def evaluate(
     )
 
 
+def _to_path(points: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """(N,) floor-plane distance of each point (N, >=2) to the polyline ``path`` (K, 2) [m]."""
+    a, b = path[:-1], path[1:]
+    ab = b - a
+    ap = points[:, None, :2] - a[None]
+    f = np.clip((ap * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-12), 0.0, 1.0)
+    return np.hypot(*(ap - f[..., None] * ab).transpose(2, 0, 1)).min(axis=1)
+
+
+def _evaluate_with_moving(
+    artifacts: Sequence[Artifact],
+    gt: GroundTruth,
+    metric: Metric,
+    name: str,
+    max_distances: Mapping[int, float] | None,
+) -> RunEvaluation:
+    """:func:`evaluate` with the moving objects and the artifacts on their paths left out."""
+    import dataclasses
+
+    standing = tuple(o for o in gt.objects if o.path is None)
+    moving = [o for o in gt.objects if o.path is not None]
+    pos = np.array([np.asarray(a.position, dtype=float) for a in artifacts]).reshape(-1, 3)
+    on_path = np.zeros(len(artifacts), dtype=bool)
+    for o in moving:
+        on_path |= _to_path(pos, np.asarray(o.path, dtype=float)) < o.radius
+    if standing and len(artifacts):
+        o_pos = np.array([o.position for o in standing], dtype=float)
+        radii = np.array([o.radius for o in standing], dtype=float)
+        on_path &= ~(_distances(pos, o_pos, metric) < radii[None, :]).any(axis=1)
+    kept = [a for a, skip in zip(artifacts, on_path, strict=True) if not skip]
+    ev = evaluate(kept, dataclasses.replace(gt, objects=standing), metric=metric, name=name,
+                  max_distances=max_distances)  # fmt: skip
+    return dataclasses.replace(ev, moving_objects=len(moving), moving_artifacts=int(on_path.sum()))
+
+
 def aggregate(runs: Sequence[RunEvaluation], name: str = "") -> RunEvaluation:
     """Sum several runs' evaluations (counts, objects, pooled errors, extreme distances)."""
     if not runs:
@@ -351,4 +399,6 @@ def aggregate(runs: Sequence[RunEvaluation], name: str = "") -> RunEvaluation:
         runs=sum(r.runs for r in runs),
         far_objects=sum(r.far_objects or 0 for r in runs) if far_recorded else None,
         far_found=sum(r.far_found or 0 for r in runs) if far_recorded else None,
+        moving_objects=sum(r.moving_objects for r in runs),
+        moving_artifacts=sum(r.moving_artifacts for r in runs),
     )

@@ -1,8 +1,12 @@
 """Layout checks of a world file: the geometry across fields that no single field shows.
 
 Walls that cross or run along each other, fixed objects outside the floor or overlapping
-walls / obstacles / each other, path points outside the floor, path segments that run into
-a wall, an obstacle or a fixed object's footprint (the robot would drive through it), and
+walls / obstacles / each other (an object may stand in an open obstacle's gap: under a
+table, between a rack's levels, clear of its posts), objects on a rack level that does not
+exist or is too low for them, moving objects whose path runs into a wall, an obstacle or
+another fixed object, path points outside the floor, path segments that run into
+a wall, an obstacle (open ones too: the robot cannot drive under a table) or a standing
+fixed object's footprint (the robot would drive through it), and
 tour nodes that cannot be reached. :func:`check_layout` runs
 them all on a validated :class:`~artmap.sim.world_spec.WorldSpec` (``world_from_dict``
 calls it) and raises :class:`~artmap.sim.errors.WorldError` naming the field.
@@ -19,10 +23,9 @@ import numpy as np
 
 from artmap.sim.errors import WorldError
 from artmap.sim.rects import Rect, obstacle_rect, rects_overlap, segment_rect, wall_rect
-from artmap.sim.shapes import TEMPLATES
 
 if TYPE_CHECKING:
-    from artmap.sim.world_spec import Tour, Vec2, Wall, WorldSpec
+    from artmap.sim.world_spec import FixedObject, Obstacle, Tour, Vec2, Wall, WorldSpec
 
 #: the robot's half width [m]: a path segment this wide on each side must be clear
 ROBOT_HALF_WIDTH = 0.25
@@ -71,8 +74,40 @@ def check_layout(spec: WorldSpec, source: str) -> None:
             if rects_overlap(body, rect):
                 fail(f"{name}: the path runs into obstacles[{j}]")
         for j, rect in enumerate(fixed):
-            if rects_overlap(body, rect):
+            if spec.objects[j].moves is None and rects_overlap(body, rect):
                 fail(_blocked(spec, j, name))
+    _check_moving(spec, walls, obstacles, fixed, fail)
+
+
+def _check_moving(
+    spec: WorldSpec,
+    walls: list[Rect],
+    obstacles: list[Rect],
+    fixed: list[Rect],
+    fail: Callable[[str], None],
+) -> None:
+    """A moving object's path stays on the floor, clear of walls, obstacles and the other
+    fixed objects (it may cross the robot's route: nothing collides in the simulator)."""
+    for i, obj in enumerate(spec.objects):
+        motion = obj.motion()
+        if motion is None:
+            continue
+        half = 0.5 * max((obj.size or spec.template(obj.class_name).size)[:2])
+        pts = motion.points
+        for p in pts:
+            if not spec.floor.contains(*p):
+                fail(f"objects[{i}].moves: point {list(p)} is outside the floor")
+        for k in range(len(pts) - 1 if motion.mode == "back_and_forth" else len(pts)):
+            p, q = pts[k], pts[(k + 1) % len(pts)]
+            if math.dist(p, q) < 1e-6:
+                fail(f"objects[{i}].moves: points {k} and {k + 1} coincide")
+            body = segment_rect(p, q, half)
+            seg = f"objects[{i}].moves: the path {list(p)}->{list(q)}"
+            for kind, rects in (("walls", walls), ("obstacles", obstacles), ("objects", fixed)):
+                for j, r in enumerate(rects):
+                    other = kind == "objects" and (j == i or spec.objects[j].moves is not None)
+                    if not other and rects_overlap(body, r):
+                        fail(f"{seg} runs into {kind}[{j}]")
 
 
 def _check_fixed_objects(
@@ -88,27 +123,56 @@ def _check_fixed_objects(
     for i, obj in enumerate(spec.objects):
         if not spec.floor.contains(*obj.position):
             fail(f"objects[{i}].position: {list(obj.position)} is outside the floor")
-        size = obj.size or TEMPLATES[obj.class_name].size
+        size = obj.size or spec.template(obj.class_name).size
         r = Rect(obj.position[0], obj.position[1], size[0] / 2, size[1] / 2, obj.yaw)
         support = None
         if obj.on is not None:
             if obj.on not in names:
                 fail(f"objects[{i}].on: no obstacle is named {obj.on!r}")
             support = names.index(obj.on)
+            _check_level(i, obj, size[2], support, spec.obstacles[support], fail)
             if not _inside(r, obstacles[support]):
                 fail(f"objects[{i}] ({obj.class_name}): its footprint does not fit on the "
                      f"top of obstacles[{support}] ({obj.on!r})")  # fmt: skip
         for j, w in enumerate(walls):
             if rects_overlap(r, w):
                 fail(f"objects[{i}] ({obj.class_name}): overlaps walls[{j}]")
+        base = spec.base_height(obj)
         for j, rect in enumerate(obstacles):
-            if j != support and rects_overlap(r, rect):
+            if j == support or not rects_overlap(r, rect):
+                continue
+            if not _in_gap(r, base, base + size[2], spec.obstacles[j], rect):
                 fail(f"objects[{i}] ({obj.class_name}): overlaps obstacles[{j}]")
         for j, f in enumerate(fixed):
             if rects_overlap(r, f):
                 fail(f"objects[{i}] ({obj.class_name}): overlaps objects[{j}]")
         fixed.append(r)
     return fixed
+
+
+def _check_level(
+    i: int, obj: FixedObject, height: float, j: int, support: Obstacle, fail: Callable[[str], None]
+) -> None:
+    """Object ``i`` (``height`` [m]) on obstacle ``j``: the level exists, and the object fits
+    under the level above it."""
+    levels = support.shelf_levels()
+    k = len(levels) - 1 if obj.level is None else obj.level
+    if k >= len(levels):
+        fail(f"objects[{i}].level: obstacles[{j}] ({obj.on!r}) has {len(levels)} level(s) "
+             f"(0-{len(levels) - 1}), no level {k}")  # fmt: skip
+    if k + 1 < len(levels):
+        room = levels[k + 1] - support.plank - levels[k]
+        if height > room + 1e-9:
+            fail(f"objects[{i}] ({obj.class_name}): {height:g} m high, the gap above "
+                 f"level {k} of obstacles[{j}] ({obj.on!r}) is {room:g} m")  # fmt: skip
+
+
+def _in_gap(r: Rect, bottom: float, top: float, o: Obstacle, rect: Rect) -> bool:
+    """A footprint ``r`` spanning heights [bottom, top] fits inside an open obstacle: within
+    its posts, inside one of its open height bands."""
+    inner = Rect(rect.cx, rect.cy, rect.hx - o.post, rect.hy - o.post, rect.yaw)
+    in_band = any(lo - 1e-9 <= bottom and top <= hi + 1e-9 for lo, hi in o.gaps())
+    return in_band and _inside(r, inner)
 
 
 def _inside(r: Rect, outer: Rect) -> bool:

@@ -12,6 +12,8 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -162,3 +164,36 @@ def sphere(resolution: int = 12) -> TriMesh:
         qb = np.column_stack([b + j, b + k, a + k])
         tris.append(np.stack([qa, qb], axis=1).reshape(-1, 3))
     return TriMesh(v, np.concatenate(tris).astype(np.int32))
+
+
+#: the mesh file formats a world's own class may use (read with ``trimesh``)
+MESH_SUFFIXES = (".obj", ".ply", ".stl")
+
+
+def load_mesh_file(path: Path) -> TriMesh:
+    """The triangles of an OBJ / PLY / STL file [m, the file's own frame], all its parts
+    in one mesh. ``trimesh`` (the ``mesh`` extra) is imported only here.
+
+    Raises:
+        SimulationError: a missing or unreadable file, another format, no triangles;
+        DependencyError: ``trimesh`` is not installed.
+    """
+    from artmap.errors import require
+    from artmap.sim.errors import SimulationError
+
+    if path.suffix.lower() not in MESH_SUFFIXES:
+        raise SimulationError(
+            f"{path}: not a mesh file this reads (use {', '.join(MESH_SUFFIXES)})"
+        )
+    if not path.is_file():
+        raise SimulationError(f"{path}: no such mesh file")
+    trimesh: Any = require("trimesh", "mesh")
+    try:
+        loaded = trimesh.load(str(path), force="mesh", process=False)
+    except Exception as exc:  # trimesh raises many kinds for a bad file
+        raise SimulationError(f"{path}: cannot read the mesh: {exc}") from None
+    v = np.asarray(getattr(loaded, "vertices", np.zeros((0, 3))), dtype=np.float64)
+    f = np.asarray(getattr(loaded, "faces", np.zeros((0, 3))), dtype=np.int64)
+    if len(f) == 0 or not np.isfinite(v).all():
+        raise SimulationError(f"{path}: the mesh has no triangles (or non-finite vertices)")
+    return TriMesh(v.reshape(-1, 3), f.reshape(-1, 3).astype(np.int32))

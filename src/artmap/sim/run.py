@@ -32,8 +32,8 @@ from artmap.sim.detector import SimulatedDetector
 from artmap.sim.profile import SensorProfile
 from artmap.sim.sensors import R_BODY_OPTICAL, Camera, Lidar, Scene, make_transform, rpy_matrix
 from artmap.sim.trajectory import RobotMotion, Trajectory
-from artmap.sim.world import WorldInstance, instantiate
-from artmap.sim.world_spec import WorldSpec
+from artmap.sim.world import SimObject, WorldInstance, instantiate
+from artmap.sim.world_spec import Obstacle, WorldSpec
 
 log = logging.getLogger(__name__)
 
@@ -138,6 +138,12 @@ class DetectionRanges:
         self.far = np.zeros(n_obj, dtype=np.int64)  # detections at FAR_RANGE (15-25 m)
         self.centroids = np.array([(0.0, 0.0, 0.0), *(o.centroid for o in inst.objects)])
 
+    def move(self, inst: WorldInstance, t: float) -> None:
+        """The moving objects' centroids at time ``t`` [s] (distances are to where they are)."""
+        for o in inst.objects:
+            if o.motion is not None:
+                self.centroids[o.id] = o.at(t).centroid
+
     def add(self, object_id: int, camera_xyz: FloatArray) -> None:
         dist = float(np.linalg.norm(self.centroids[object_id] - camera_xyz))
         self.count[object_id] += 1
@@ -182,6 +188,8 @@ class SimulatorSource:
         rig, rngs = self.rig, self.rngs
         for tc in self.times:
             a = time.perf_counter()
+            self.scene.set_time(float(tc))  # the moving objects where they are now
+            self.ranges.move(self.inst, float(tc))
             T_true_camera = rig.motion.true_poses(np.array([tc]))[0] @ rig.T_base_camera
             img = rig.camera.render(self.scene, T_true_camera, rngs[4], self.classes)
             points = None
@@ -222,6 +230,7 @@ class SimulatorSource:
                 detections=int(r.count[o.id]),
                 detected_range=(float(r.min[o.id]), float(r.max[o.id])) if r.count[o.id] else None,
                 detections_far=int(r.far[o.id]),
+                path=None if o.motion is None else _walk_path(o),
             )
             for o in inst.objects
         )
@@ -232,13 +241,24 @@ class SimulatorSource:
             world=spec.name,
             seed=inst.seed,
             walls=tuple((w.start, w.end, w.thickness) for w in spec.walls),
-            obstacles=tuple(
-                {"position": list(o.position), "size": list(o.size), "yaw": o.yaw}
-                for o in spec.obstacles
-            ),
+            obstacles=tuple(_obstacle_record(o) for o in spec.obstacles),
             floor=(spec.floor.min, spec.floor.max),
             trajectory=np.stack([px, py], axis=1),
         )
+
+
+def _walk_path(o: SimObject) -> tuple[tuple[float, float], ...]:
+    """The polyline a moving object walks, one full cycle [m] (its ground truth)."""
+    assert o.motion is not None
+    return tuple((float(x), float(y)) for x, y in o.motion.cycle())
+
+
+def _obstacle_record(o: Obstacle) -> dict[str, Any]:
+    """An obstacle in the ground-truth file (for pictures); open ones also give their kind."""
+    rec: dict[str, Any] = {"position": list(o.position), "size": list(o.size), "yaw": o.yaw}
+    if o.kind != "box":
+        rec.update(kind=o.kind, levels=o.shelf_levels())
+    return rec
 
 
 def simulate(

@@ -26,9 +26,9 @@ from artmap.sim.mesh import TriMesh
 from artmap.sim.profile import CameraModel, LidarModel
 from artmap.sim.raycast import RayCaster, build_raycaster
 from artmap.sim.rects import wall_rect
-from artmap.sim.shapes import box_mesh, object_mesh
+from artmap.sim.shapes import box_mesh, object_mesh, obstacle_mesh
 from artmap.sim.stereo import StereoDepth
-from artmap.sim.world import WorldInstance
+from artmap.sim.world import SimObject, WorldInstance
 
 IntArray = npt.NDArray[np.int32]
 
@@ -62,6 +62,9 @@ class Scene:
         nthreads: ray-casting threads (0: all cores).
         raycaster: the backend (:data:`artmap.sim.raycast.RAYCASTERS`): ``embree`` (default,
             bundled with the ``embreex`` wheel) or ``open3d``.
+
+    Moving objects are the last geometries; they are cast in a second, small scene that
+    :meth:`set_time` rebuilds with them where they are at that time (at t = 0 at first).
     """
 
     def __init__(self, world: WorldInstance, nthreads: int = 0, raycaster: str = "embree") -> None:
@@ -71,7 +74,18 @@ class Scene:
         names = scene_materials(world)
         #: (geometries + 1, 3) albedo, texture, specular per geometry; the last row: no hit
         self.material_table = np.vstack([mat.material_table(names), np.zeros((1, 3))])
-        self.caster: RayCaster = build_raycaster(raycaster, meshes, nthreads)
+        self._moving = [o for o in world.objects if o.motion is not None]
+        self._static = len(meshes) - len(self._moving)
+        self._backend = raycaster
+        self.caster: RayCaster = build_raycaster(raycaster, meshes[: self._static], nthreads)
+        self._dynamic: RayCaster | None = None
+        self.set_time(0.0)
+
+    def set_time(self, t: float) -> None:
+        """Put the moving objects where they are at time ``t`` [s] for the next casts."""
+        if self._moving:
+            meshes = [_mesh_of(o.at(t)) for o in self._moving]
+            self._dynamic = build_raycaster(self._backend, meshes, 1)
 
     def cast(self, origins: FloatArray, directions: FloatArray) -> tuple[FloatArray, IntArray]:
         """Cast rays (N, 3) + (N, 3) [map frame]; directions need not be unit.
@@ -96,6 +110,11 @@ class Scene:
         """Like :meth:`cast_rays`, also returning the geometry index of every hit (-1: none),
         a row of :attr:`material_table` (use ``material_table[g]``: -1 is the no-hit row)."""
         t, g = self.caster.cast_rays(rays)
+        if self._dynamic is not None:
+            t2, g2 = self._dynamic.cast_rays(rays)
+            nearer = t2 < t
+            t[nearer] = t2[nearer]
+            g[nearer] = g2[nearer] + self._static
         hit = g >= 0
         ids = np.full(len(t), -1, dtype=np.int32)
         ids[hit] = self._instance_of_geometry[g[hit]]
@@ -119,12 +138,23 @@ def scene_meshes(world: WorldInstance) -> tuple[list[TriMesh], list[int]]:
         meshes.append(box_mesh((r.cx, r.cy, w.height / 2), (2 * r.hx, 2 * r.hy, w.height), r.yaw))
         ids.append(0)
     for o in spec.obstacles:
-        meshes.append(box_mesh((o.position[0], o.position[1], o.size[2] / 2), o.size, o.yaw))
+        meshes.append(obstacle_mesh(o))
         ids.append(0)
-    for obj in world.objects:
-        meshes.append(object_mesh(obj.class_name, obj.size, obj.position, obj.yaw, obj.base_z))
+    for obj in _standing_first(world):
+        meshes.append(_mesh_of(obj))
         ids.append(obj.id)
     return meshes, ids
+
+
+def _mesh_of(obj: SimObject) -> TriMesh:
+    return object_mesh(obj.class_name, obj.size, obj.position, obj.yaw, obj.base_z, obj.template)
+
+
+def _standing_first(world: WorldInstance) -> list[SimObject]:
+    """The objects, the moving ones last (at t = 0), so the scene can recast only them."""
+    return [o for o in world.objects if o.motion is None] + [
+        o for o in world.objects if o.motion is not None
+    ]
 
 
 def scene_materials(world: WorldInstance) -> list[str]:
@@ -134,7 +164,8 @@ def scene_materials(world: WorldInstance) -> list[str]:
     names += [getattr(w, "material", None) or mat.WALL_MATERIAL for w in spec.walls]
     names += [getattr(o, "material", None) or mat.OBSTACLE_MATERIAL for o in spec.obstacles]
     names += [
-        getattr(o, "material", None) or mat.class_material(o.class_name) for o in world.objects
+        getattr(o, "material", None) or mat.class_material(o.class_name)
+        for o in _standing_first(world)
     ]
     return names
 

@@ -10,17 +10,20 @@ the coverage detours when the world asks for them. The file format and its loadi
 
 from __future__ import annotations
 
+import dataclasses
 import heapq
+import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from artmap.sim.errors import SimulationError, WorldError
 from artmap.sim.layout import tour_adjacency
+from artmap.sim.motion import ObjectMotion
 from artmap.sim.rects import PathPlan, Rect, obstacle_rect, rects_overlap, segment_rect, wall_rect
-from artmap.sim.shapes import TEMPLATES, footprint_radius
-from artmap.sim.world_spec import Bounds, Vec2, Vec3, WorldSpec
+from artmap.sim.shapes import ShapeTemplate, footprint_radius
+from artmap.sim.world_spec import Bounds, Tour, Vec2, Vec3, WorldSpec
 
 
 def _dijkstra(
@@ -50,6 +53,8 @@ class SimObject:
         class_name, position (x, y) [m], yaw [rad], size (x, y, z extents) [m].
         material: the surface material (:mod:`artmap.sim.materials`; None: the class's).
         base_z: the height of its base [m] (0: the floor; an obstacle's top for ``on``).
+        template: the shape of a world's own class (None: the built-in class's).
+        motion: its walk (None: it stands still; ``position`` / ``yaw``: at t = 0).
     """
 
     id: int
@@ -59,6 +64,15 @@ class SimObject:
     size: Vec3
     material: str | None = None
     base_z: float = 0.0
+    template: ShapeTemplate | None = field(default=None, compare=False, repr=False)
+    motion: ObjectMotion | None = None
+
+    def at(self, t: float) -> SimObject:
+        """The object where it is at time ``t`` [s] (itself when it does not move)."""
+        if self.motion is None:
+            return self
+        x, y, yaw = (float(v) for v in self.motion.pose_at(t))
+        return dataclasses.replace(self, position=(x, y), yaw=yaw)
 
     @property
     def centroid(self) -> Vec3:
@@ -73,7 +87,7 @@ class SimObject:
     @property
     def radius(self) -> float:
         """The real radius used by the evaluation [m]."""
-        return footprint_radius(self.class_name, self.size)
+        return footprint_radius(self.class_name, self.size, self.template)
 
     def rect(self) -> Rect:
         return Rect(
@@ -103,6 +117,15 @@ def plan_path(spec: WorldSpec, rng: np.random.Generator) -> PathPlan:
     names = list(tour.nodes)
     adj = tour_adjacency(tour)
     start = tour.start or names[int(rng.integers(len(names)))]
+    route = _edge_route(tour.edges, adj, start, rng) if tour.every_edge else None
+    return _scan_flags(route or _node_route(tour, adj, start, rng), tour, p.scan_at_start)
+
+
+def _node_route(
+    tour: Tour, adj: dict[str, list[tuple[str, float]]], start: str, rng: np.random.Generator
+) -> list[str]:
+    """The node sequence visiting ``visits`` random nodes, nearest unvisited first."""
+    names = list(tour.nodes)
     k = len(names) if tour.visits is None else min(tour.visits, len(names))
     targets = set(rng.permutation(names)[:k].tolist()) - {start}
     route = [start]
@@ -119,11 +142,43 @@ def plan_path(spec: WorldSpec, rng: np.random.Generator) -> PathPlan:
         targets.discard(nxt)
         targets -= set(hops)  # passing through a node visits it
         cur = nxt
+    return route
+
+
+def _edge_route(
+    edges: list[tuple[str, str]],
+    adj: dict[str, list[tuple[str, float]]],
+    start: str,
+    rng: np.random.Generator,
+) -> list[str]:
+    """The node sequence that drives every edge (``every_edge``): go to the nearer end of
+    the nearest edge not yet driven (ties at random), drive it, until none is left."""
+    todo = {frozenset(e) for e in edges if e[0] != e[1]}
+    route = [start]
+    cur = start
+    while todo:
+        dist, prev = _dijkstra(adj, cur)
+        ends = sorted((min(dist[a], dist[b]), tuple(sorted(e))) for e in todo for a, b in [e])
+        best = [e for d, e in ends if d <= ends[0][0] + 1e-9]
+        a, b = best[int(rng.integers(len(best)))]
+        near, far = (a, b) if dist[a] <= dist[b] else (b, a)
+        hops = [near]
+        while hops[-1] != cur:
+            hops.append(prev[hops[-1]])
+        path = [*reversed(hops), far]
+        todo -= {frozenset(pq) for pq in itertools.pairwise(path)}
+        route.extend(path[1:])
+        cur = far
+    return route
+
+
+def _scan_flags(route: list[str], tour: Tour, scan_at_start: bool) -> PathPlan:
+    """The plan of a node route: where it turns a full circle (first visit of a scan node)."""
     scan_set = set(tour.scan)
     scanned: set[str] = set()
     flags = []
     for i, n in enumerate(route):
-        do = (n in scan_set and n not in scanned) or (i == 0 and p.scan_at_start)
+        do = (n in scan_set and n not in scanned) or (i == 0 and scan_at_start)
         scanned.add(n) if do else None
         flags.append(do)
     return PathPlan(tuple(tour.nodes[n] for n in route), tuple(flags))
@@ -139,26 +194,16 @@ def _place_objects(
         segment_rect(plan.waypoints[i], plan.waypoints[i + 1], ro.path_clearance)
         for i in range(len(plan.waypoints) - 1)
     ] + [segment_rect(p, p, ro.path_clearance) for p in plan.waypoints]
-    objects: list[SimObject] = []
-    for obj in spec.objects:
-        size = obj.size or TEMPLATES[obj.class_name].size
-        objects.append(
-            SimObject(
-                len(objects) + 1,
-                obj.class_name,
-                obj.position,
-                obj.yaw,
-                size,
-                obj.material,
-                spec.base_height(obj),
-            )
-        )
+    objects = _fixed_objects(spec)
+    path_rects += _walk_rects(objects, ro.path_clearance)  # none in a world without walkers
     regions = ro.regions or [spec.floor]
     areas = np.array([(r.max[0] - r.min[0]) * (r.max[1] - r.min[1]) for r in regions])
     # big objects first: they are the hardest to fit
-    order = sorted(ro.counts.items(), key=lambda kv: -math.prod(TEMPLATES[kv[0]].size[:2]))
+    order = sorted(ro.counts.items(), key=lambda kv: -math.prod(spec.template(kv[0]).size[:2]))
     for cls, n in order:
-        base = TEMPLATES[cls].size
+        tpl = spec.template(cls)
+        own_tpl = tpl if cls in spec.classes else None
+        base = tpl.size
         own = ro.class_regions.get(cls)  # the class's own regions: the footprint inside one
         regs, p = (regions, areas / areas.sum()) if own is None else _region_weights(own)
         for _ in range(n):
@@ -181,7 +226,10 @@ def _place_objects(
                     continue
                 if any(rects_overlap(r, pr) for pr in path_rects):
                     continue
-                objects.append(SimObject(len(objects) + 1, cls, (x, y), yaw, size))
+                objects.append(
+                    SimObject(len(objects) + 1, cls, (x, y), yaw, size, tpl.material,
+                              template=own_tpl)
+                )  # fmt: skip
                 break
             else:
                 field = "counts" if own is None else "class_regions"
@@ -191,6 +239,40 @@ def _place_objects(
                     "each (too many objects for the free floor, or clearances too large)"
                 )
     return objects
+
+
+def _fixed_objects(spec: WorldSpec) -> list[SimObject]:
+    """The world file's fixed objects, ids 1, 2, ... in file order."""
+    objects: list[SimObject] = []
+    for obj in spec.objects:
+        tpl = spec.template(obj.class_name)
+        motion = obj.motion()
+        objects.append(
+            SimObject(
+                len(objects) + 1,
+                obj.class_name,
+                obj.position,
+                obj.yaw if motion is None else motion.initial_yaw(),
+                obj.size or tpl.size,
+                obj.material or tpl.material,
+                spec.base_height(obj),
+                template=tpl if obj.class_name in spec.classes else None,
+                motion=motion,
+            )
+        )
+    return objects
+
+
+def _walk_rects(objects: list[SimObject], clearance: float) -> list[Rect]:
+    """The strips the moving objects walk along, grown by ``clearance`` [m]: random objects
+    keep clear of them as of the robot's route."""
+    out: list[Rect] = []
+    for o in objects:
+        if o.motion is not None:
+            c = o.motion.cycle()
+            half = 0.5 * max(o.size[:2]) + clearance
+            out += [segment_rect(tuple(c[k]), tuple(c[k + 1]), half) for k in range(len(c) - 1)]
+    return out
 
 
 def _region_weights(regions: list[Bounds]) -> tuple[list[Bounds], np.ndarray]:
@@ -210,5 +292,6 @@ def instantiate(spec: WorldSpec, seed: int) -> WorldInstance:
     if cov.enabled:
         from artmap.sim.coverage import plan_detours
 
-        plan, _ = plan_detours(spec, plan, objects, cov)
+        standing = [o for o in objects if o.motion is None]  # no detour to a walker
+        plan, _ = plan_detours(spec, plan, standing, cov)
     return WorldInstance(spec, seed, tuple(objects), plan)

@@ -1,10 +1,12 @@
 """World files: the YAML description of a world (walls, objects, path) and its loading.
 
 A world file (schema in ``docs/simulator.md``) gives the floor bounds, walls
-(segments with thickness and height), static obstacles (background boxes),
-fixed objects, random object counts per class (placed per seed on free floor,
-without overlaps and clear of the robot path), the robot path (fixed
-waypoints or a random tour over a graph of named nodes) and the sensor mounts.
+(segments with thickness and height), static obstacles (background boxes, racking,
+tables), the world's own object classes (a size or a mesh file), fixed objects (on the
+floor, on an obstacle's level, or walking along a path), random object counts per class
+(placed per seed on free floor, without overlaps and clear of the robot path), the
+robot path (fixed waypoints or a random tour over a graph of named nodes) and the
+sensor mounts.
 
 :func:`load_world` validates a file (errors name the field and the reason): the
 pydantic models here check each field, :func:`artmap.sim.layout.check_layout` the
@@ -20,18 +22,22 @@ would allocate terabytes (the 5 cm grids over the floor) or place objects for ho
 from __future__ import annotations
 
 import importlib.resources
+import itertools
 import math
+from collections.abc import Mapping
+from contextvars import ContextVar
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator, model_validator
 
-from artmap.errors import validated
+from artmap.errors import ArtmapError, validated
 from artmap.io.yamlfile import parse_yaml_text, read_text_file
 from artmap.sim.errors import WorldError
 from artmap.sim.layout import check_layout
 from artmap.sim.materials import check_material
-from artmap.sim.shapes import TEMPLATES, known_classes
+from artmap.sim.motion import MotionMode, ObjectMotion
+from artmap.sim.shapes import TEMPLATES, ShapeTemplate, known_classes, user_template
 
 #: coordinates and sizes beyond this many metres are refused
 MAX_COORD = 10_000.0
@@ -90,10 +96,27 @@ class Wall(_Model):
         return self
 
 
-class Obstacle(_Model):
-    """A static background box (desk, shelf, pillar): not an object to map.
+def _positive_size(v: Vec3 | None) -> Vec3 | None:
+    """Validator of a ``size``: every extent > 0 (None: the default size)."""
+    if v is not None and min(v) <= 0:
+        raise ValueError("every size must be > 0")
+    return v
 
-    ``name``: optional, unique; fixed objects stand on its top with ``on: <name>``.
+
+class Obstacle(_Model):
+    """A static background obstacle (desk, shelf, pillar, racking, table): not an object
+    to map.
+
+    Attributes:
+        kind: ``box`` (solid from the floor to its height), ``rack`` (four uprights and a
+            plank under each of ``levels``, open between them) or ``table`` (a top at its
+            height on four legs, open under it).
+        levels: a rack's shelf heights [m], ascending, the top of each plank (each above
+            ``plank``, the last at most its height); only for a rack.
+        plank: the thickness of a rack's planks and a table's top [m].
+        post: the side of the square uprights / legs at its corners [m].
+        name: optional, unique; fixed objects stand on it with ``on: <name>`` (and a rack's
+            ``level``).
     """
 
     position: Vec2
@@ -101,29 +124,124 @@ class Obstacle(_Model):
     yaw: float = 0.0
     material: str | None = None
     name: str | None = Field(None, min_length=1)
+    kind: Literal["box", "rack", "table"] = "box"
+    levels: list[float] | None = Field(None, min_length=1, max_length=100)
+    plank: float = Field(0.03, gt=0.0, le=1.0)
+    post: float = Field(0.05, gt=0.0, le=1.0)
 
     _material = field_validator("material")(check_material)
 
-    @field_validator("size")
-    @classmethod
-    def _positive(cls, v: Vec3) -> Vec3:
-        if min(v) <= 0:
-            raise ValueError("every size must be > 0")
-        return v
+    _positive = field_validator("size")(_positive_size)
+
+    @model_validator(mode="after")
+    def _open_parts(self) -> Obstacle:
+        if (self.levels is not None) != (self.kind == "rack"):
+            raise ValueError("a rack needs 'levels' (its shelf heights) and only a rack has them")
+        if self.kind != "box" and 2 * self.post >= min(self.size[:2]):
+            raise ValueError(f"post {self.post:g} m: two posts do not fit in its size")
+        h = self.shelf_levels()
+        if self.kind == "table" and self.size[2] <= self.plank:
+            raise ValueError(f"a table's height must be above its plank {self.plank:g} m")
+        bad = [v for v in h if not self.plank < v <= self.size[2]]
+        if bad or any(b - a <= self.plank for a, b in itertools.pairwise(h)):
+            raise ValueError(
+                f"levels {h}: each above plank {self.plank:g} m, at most the height "
+                f"{self.size[2]:g} m, ascending more than a plank apart"
+            )
+        return self
+
+    def shelf_levels(self) -> list[float]:
+        """The heights [m] objects stand on, lowest first: a rack's levels, else its top."""
+        return list(self.levels) if self.levels is not None else [self.size[2]]
+
+    def gaps(self) -> list[tuple[float, float]]:
+        """The open height bands [m] (bottom, top) between its planks, from the floor up
+        (none for a box; the last, above the top plank, runs to infinity)."""
+        if self.kind == "box":
+            return []
+        h = self.shelf_levels()
+        return list(zip([0.0, *h], [v - self.plank for v in h] + [math.inf], strict=True))
+
+
+#: the world's own classes while a world file is validated (:func:`world_from_dict`)
+_USER_CLASSES: ContextVar[Mapping[str, ShapeTemplate] | None] = ContextVar(
+    "user_classes", default=None
+)
+
+
+def _template(name: str) -> ShapeTemplate:
+    """The shape of class ``name``: the world's own class, else the built-in one."""
+    return (_USER_CLASSES.get() or {}).get(name) or TEMPLATES[name]
 
 
 def _check_class(v: str) -> str:
-    if v not in TEMPLATES:
-        raise ValueError(f"unknown class {v!r}; known classes: {', '.join(known_classes())}")
+    user = _USER_CLASSES.get() or {}
+    if v not in TEMPLATES and v not in user:
+        names = ", ".join(sorted({*known_classes(), *user}))
+        raise ValueError(
+            f"unknown class {v!r}; known classes: {names} (or declare it under 'classes')"
+        )
     return v
+
+
+class UserClass(_Model):
+    """A class of the world's own (``classes.<name>``): a box or cylinder of ``size``, or
+    the triangles of a ``mesh`` file (OBJ / PLY / STL; needs ``pip install 'artmap[mesh]'``;
+    a relative path is from the world file's folder), scaled to ``size`` when given.
+
+    ``round``: the evaluation's radius is a disc's (default: for a cylinder); ``material``:
+    its objects' surface when they give none (default ``default``).
+    """
+
+    size: Vec3 | None = None
+    shape: Literal["box", "cylinder"] = "box"
+    mesh: str | None = Field(None, min_length=1)
+    round: bool | None = None
+    material: str | None = None
+
+    _material = field_validator("material")(check_material)
+
+    _positive = field_validator("size")(_positive_size)
+
+    @model_validator(mode="after")
+    def _shape_given(self) -> UserClass:
+        if self.size is None and self.mesh is None:
+            raise ValueError("give a 'size' [x, y, z] or a 'mesh' file")
+        return self
+
+
+class _Classes(_Model):
+    """The ``classes`` section alone, validated before the rest (it names the classes)."""
+
+    model_config = ConfigDict(extra="ignore")
+    classes: dict[str, UserClass] = Field(default_factory=dict, max_length=MAX_ITEMS)
+
+    @field_validator("classes")
+    @classmethod
+    def _new_names(cls, v: dict[str, UserClass]) -> dict[str, UserClass]:
+        for name in v:
+            if name in TEMPLATES or not name.strip():
+                raise ValueError(f"{name!r}: a built-in class (or empty); pick another name")
+        return v
+
+
+class Motion(_Model):
+    """A fixed object that walks (``moves``): from its ``position`` through ``through``
+    [m] at ``speed`` [m/s], then back the same way (``back_and_forth``) or straight to its
+    start (``loop``), for ever (:mod:`artmap.sim.motion`)."""
+
+    through: list[Vec2] = Field(min_length=1, max_length=MAX_ITEMS)
+    speed: float = Field(1.0, gt=0.0, le=5.0)
+    mode: MotionMode = "back_and_forth"
 
 
 class FixedObject(_Model):
     """An object at a fixed place. ``size`` defaults to the class's (x, y, z extents) [m].
 
-    ``on``: the name of the obstacle it stands on (its base at the obstacle's top; its
-    footprint must lie on that top); ``z``: its base height [m] instead (default: the
-    floor, 0). At most one of them.
+    ``on``: the name of the obstacle it stands on (its base at the obstacle's top, or a
+    rack's ``level``: 0 the lowest, default the top one; its footprint must lie on it and
+    it must fit under the level above); ``z``: its base height [m] instead (default: the
+    floor, 0). At most one of them. ``moves``: it walks along a path (on the floor).
     """
 
     class_name: str = Field(alias="class")
@@ -132,23 +250,31 @@ class FixedObject(_Model):
     size: Vec3 | None = None
     material: str | None = None
     on: str | None = Field(None, min_length=1)
+    level: int | None = Field(None, ge=0)
     z: float | None = Field(None, ge=0.0, le=100.0)
+    moves: Motion | None = None
 
     _class = field_validator("class_name")(_check_class)
     _material = field_validator("material")(check_material)
 
-    @field_validator("size")
-    @classmethod
-    def _positive(cls, v: Vec3 | None) -> Vec3 | None:
-        if v is not None and min(v) <= 0:
-            raise ValueError("every size must be > 0")
-        return v
+    _positive = field_validator("size")(_positive_size)
 
     @model_validator(mode="after")
     def _one_base(self) -> FixedObject:
         if self.on is not None and self.z is not None:
             raise ValueError("give at most one of 'on' (an obstacle's name) or 'z'")
+        if self.level is not None and self.on is None:
+            raise ValueError("'level' needs 'on' (the rack's name)")
+        if self.moves is not None and (self.on is not None or self.z is not None):
+            raise ValueError("a moving object walks on the floor: no 'on' or 'z'")
         return self
+
+    def motion(self) -> ObjectMotion | None:
+        """Its walk (None: it stands still)."""
+        if self.moves is None:
+            return None
+        pts = (self.position, *self.moves.through)
+        return ObjectMotion(tuple((p[0], p[1]) for p in pts), self.moves.speed, self.moves.mode)
 
 
 class RandomObjects(_Model):
@@ -204,7 +330,7 @@ def _regions_misfit(
         return f"{cls!r} has no count in 'counts'"
     if not regions:
         return "give at least one rectangle"
-    sx, sy, _ = TEMPLATES[cls].size
+    sx, sy, _ = _template(cls).size
     f = 1.0 - ro.size_jitter  # the smallest an object is drawn
     short, long_ = sorted((sx * f, sy * f))
     fits = [
@@ -234,6 +360,10 @@ class Tour(_Model):
     goes to the nearest not-yet-visited node (graph distance, ties at random)
     among ``visits`` nodes drawn at random (all when omitted), along shortest
     graph paths; at nodes listed in ``scan`` it turns a full circle.
+
+    ``every_edge``: drive every corridor instead: repeatedly go to the nearest edge not yet
+    driven (shortest graph path to its nearer end, ties at random) and drive it, until
+    every edge has been driven (off by default: the seeds' tours stay as they were).
     """
 
     nodes: dict[str, Vec2] = Field(max_length=MAX_ITEMS)
@@ -241,6 +371,7 @@ class Tour(_Model):
     start: str | None = None
     visits: int | None = Field(None, ge=1, le=MAX_ITEMS)
     scan: list[str] = Field(default_factory=list)
+    every_edge: bool = False
 
     @model_validator(mode="after")
     def _refs(self) -> Tour:
@@ -253,6 +384,8 @@ class Tour(_Model):
         for n in [*self.scan, *([self.start] if self.start else [])]:
             if n not in self.nodes:
                 raise ValueError(f"unknown node {n!r} in start/scan")
+        if self.every_edge and (self.visits is not None or not self.edges):
+            raise ValueError("every_edge drives every edge: give edges, and no 'visits'")
         return self
 
 
@@ -329,18 +462,27 @@ class WorldSpec(_Model):
 
     name: str = Field(min_length=1)
     floor: Bounds
+    classes: dict[str, UserClass] = Field(default_factory=dict, max_length=MAX_ITEMS)
     walls: list[Wall] = Field(default_factory=list, max_length=MAX_ITEMS)
     obstacles: list[Obstacle] = Field(default_factory=list, max_length=MAX_ITEMS)
     objects: list[FixedObject] = Field(default_factory=list, max_length=MAX_ITEMS)
     random_objects: RandomObjects = Field(default_factory=RandomObjects)
     path: PathSpec
     rig: RigSpec = Field(default_factory=RigSpec)
+    #: the shapes of ``classes`` (set by :func:`world_from_dict`, which reads the meshes)
+    _templates: dict[str, ShapeTemplate] = PrivateAttr(default_factory=dict)
+
+    def template(self, class_name: str) -> ShapeTemplate:
+        """The shape of a class: the world's own (``classes``), else the built-in one."""
+        return self._templates.get(class_name) or TEMPLATES[class_name]
 
     def base_height(self, obj: FixedObject) -> float:
-        """The height of a fixed object's base [m]: its obstacle's top (``on``), its ``z``,
-        or the floor (0)."""
+        """The height of a fixed object's base [m]: its obstacle's top or rack level
+        (``on`` / ``level``), its ``z``, or the floor (0)."""
         if obj.on is not None:
-            return next(o.size[2] for o in self.obstacles if o.name == obj.on)
+            support = next(o for o in self.obstacles if o.name == obj.on)
+            levels = support.shelf_levels()
+            return levels[-1 if obj.level is None else obj.level]
         return obj.z if obj.z is not None else 0.0
 
     @field_validator("floor")
@@ -357,13 +499,41 @@ class WorldSpec(_Model):
 # ----------------------------------------------------------------------------- loading
 
 
-def world_from_dict(data: Any, source: str = "<dict>") -> WorldSpec:
-    """Validate plain data into a :class:`WorldSpec`; raises :class:`WorldError`."""
+def world_from_dict(
+    data: Any, source: str = "<dict>", base_dir: str | Path | None = None
+) -> WorldSpec:
+    """Validate plain data into a :class:`WorldSpec`; raises :class:`WorldError`.
+
+    ``base_dir``: the folder relative mesh files of ``classes`` are read from (default:
+    the working directory; :func:`load_world` passes the world file's folder).
+    """
     if not isinstance(data, dict):
         raise WorldError(f"invalid world {source}: the top level must be a mapping")
-    spec = validated(WorldSpec, data, WorldError, f"invalid world {source}: ")
+    prefix = f"invalid world {source}: "
+    section = validated(_Classes, data, WorldError, prefix)
+    templates = _user_templates(section.classes, Path(base_dir or "."), prefix)
+    token = _USER_CLASSES.set(templates)
+    try:
+        spec = validated(WorldSpec, data, WorldError, prefix)
+    finally:
+        _USER_CLASSES.reset(token)
+    spec._templates = templates
     check_layout(spec, source)
     return spec
+
+
+def _user_templates(
+    classes: dict[str, UserClass], base_dir: Path, prefix: str
+) -> dict[str, ShapeTemplate]:
+    """The shapes of the world's own classes (mesh files read here)."""
+    out: dict[str, ShapeTemplate] = {}
+    for name, c in classes.items():
+        path = None if c.mesh is None else base_dir / Path(c.mesh).expanduser()
+        try:
+            out[name] = user_template(c.size, c.shape, path, c.round, c.material)
+        except ArtmapError as exc:
+            raise WorldError(f"{prefix}classes.{name}.mesh: {exc}") from None
+    return out
 
 
 def builtin_worlds() -> list[str]:
@@ -387,4 +557,5 @@ def load_world(name_or_path: str | Path) -> WorldSpec:
             )
         text = res.read_text(encoding="utf-8")
         source = f"{name_or_path} (built-in)"
-    return world_from_dict(parse_yaml_text(text, WorldError, f"world {source}"), source)
+    base = p.parent if p.exists() else None
+    return world_from_dict(parse_yaml_text(text, WorldError, f"world {source}"), source, base)
