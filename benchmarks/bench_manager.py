@@ -1,6 +1,6 @@
 """Artifacts manager association cost (Section III-B) with a large map already built.
 
-The map holds N artifacts (1k or 100k) at random positions over a
+The map holds N artifacts (1k, 100k or 1M) at random positions over a
 1000 x 1000 x 2 m area, 8 classes mixed, radii 0.3-0.8 m; half of them have
 been seen 5 times and promoted to the stable buffer by a stabilizer pass, the
 rest are temporary. Then batches of prebuilt observations (not timed) go
@@ -14,12 +14,21 @@ Observations without a covariance take the radius gate and the moving average; w
 (every observation the mapper makes has one) the Mahalanobis gate and the precision-weighted
 mean (docs/uncertainty.md): both are timed.
 
-Run: ``python benchmarks/bench_manager.py`` (``--quick`` for a smoke run).
+The map is built once per size and gate through ``ArtifactsManager.update`` itself (not
+timed; about 100 s for 1M artifacts on one core); each timed variant runs in a fresh
+process that builds its own map. Printed beside the
+figures: the build time and the memory of the map, RSS growth over the build divided by
+the number of artifacts (bytes per artifact, the truth list excluded).
+
+Run: ``python benchmarks/bench_manager.py`` (``--sizes 1000,100000`` for fewer sizes,
+``--quick`` for a smoke run).
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
+import json
 import os
 import statistics
 import sys
@@ -55,23 +64,25 @@ def observation(cls: str, p: np.ndarray, r: float, stamp: int, angle: float) -> 
     )
 
 
-def build_map(n: int, rng: np.random.Generator) -> tuple[ArtifactsManager, list[tuple]]:
-    """A manager holding ``n`` artifacts (half stable); returns it and the artifacts' truth."""
+def build_from(truth: list[tuple], rng: np.random.Generator) -> ArtifactsManager:
+    """A manager holding the ``truth`` artifacts (half stable), built through ``update``."""
     m = ArtifactsManager(ManagerParams(stabilizer="inline"))
-    pos = rng.random((n, 3)) * EXTENT
-    cls = rng.integers(0, len(CLASSES), n)
-    rad = rng.uniform(0.3, 0.8, n)
-    truth = [(CLASSES[c], p, r) for c, p, r in zip(cls, pos, rad, strict=True)]
     t = 0
     m.update(observation(c, p, r, t, 0.0) for c, p, r in truth)
     for k in range(4):  # half of them seen 5 times, consistently: promoted
         t = (k + 1) * S // 10
         m.update(
             observation(c, p + rng.normal(0.0, 0.01, 3), r, t, 0.1 * k)
-            for c, p, r in truth[: n // 2]
+            for c, p, r in truth[: len(truth) // 2]
         )
     m.stabilize()
-    return m, truth
+    return m
+
+
+def rss_bytes() -> int:
+    """Resident set size of this process [bytes] (Linux /proc)."""
+    with open(f"/proc/{os.getpid()}/statm") as fh:
+        return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
 
 
 def make_round(truth: list[tuple], n_obs: int, stamp: int, rng: np.random.Generator) -> list:
@@ -89,14 +100,12 @@ def make_round(truth: list[tuple], n_obs: int, stamp: int, rng: np.random.Genera
     return out
 
 
-def bench(
-    n_map: int, n_obs: int, rounds: int, batch: int, seed: int = 0, covariance: bool = False
+def timed(
+    m: ArtifactsManager, truth: list[tuple], n_obs: int, rounds: int, batch: int, seed: int
 ) -> tuple[float, float, dict]:
-    """Median wall and CPU µs per observation over ``rounds`` rounds of ``n_obs`` observations
-    (``covariance``: with a 0.1 m sigma covariance on every observation)."""
-    _COVARIANCE[0] = np.diag([0.01, 0.01, 0.01]) if covariance else None
-    rng = np.random.default_rng(seed)
-    m, truth = build_map(n_map, rng)
+    """Median wall and CPU µs per observation over ``rounds`` rounds of ``n_obs`` prebuilt
+    observations (plus one warm-up round) through ``m``, in batches of ``batch``."""
+    rng = np.random.default_rng(seed + 1)
     data = [make_round(truth, n_obs, S + k * S // 10, rng) for k in range(rounds + 1)]
     wall, cpu = [], []
     for k, obs in enumerate(data):
@@ -108,54 +117,96 @@ def bench(
         if k:  # the first round is a warm-up
             wall.append(1e6 * dt / len(obs))
             cpu.append(1e6 * dc / len(obs))
-    stats = {
-        "artifacts": len(m),
-        "stable": len(m.stable_artifacts()),
-        "associated": m.stats.associated,
-        "created": m.stats.created,
-    }
+    stats = {"artifacts": len(m), "stable": len(m.stable_artifacts())}
     return statistics.median(wall), statistics.median(cpu), stats
+
+
+def bench(
+    n_map: int, n_obs: int, rounds: int, batch: int, seed: int = 0, covariance: bool = False
+) -> dict:
+    """Build a map of ``n_map`` artifacts (``covariance``: every observation with a 0.1 m
+    sigma covariance; not timed), then time rounds in batches of ``batch`` on it. Run in a
+    fresh process (:func:`bench_in_subprocess`), the RSS growth over the build is the map's
+    memory."""
+    _COVARIANCE[0] = np.diag([0.01, 0.01, 0.01]) if covariance else None
+    rng = np.random.default_rng(seed)
+    pos = rng.random((n_map, 3)) * EXTENT  # the truth, drawn before the map's memory is read
+    cls = rng.integers(0, len(CLASSES), n_map)
+    rad = rng.uniform(0.3, 0.8, n_map)
+    truth = [(CLASSES[c], p, r) for c, p, r in zip(cls, pos, rad, strict=True)]
+    gc.collect()
+    rss0, c0 = rss_bytes(), time.process_time()
+    m = build_from(truth, rng)
+    gc.collect()
+    built = {
+        "build_s": time.process_time() - c0,
+        "bytes_per_artifact": (rss_bytes() - rss0) / len(m),
+    }
+    wall, cpu, stats = timed(m, truth, n_obs, rounds, batch, seed)
+    return {**built, "wall": wall, "cpu": cpu, **stats}
+
+
+def bench_in_subprocess(
+    n_map: int, n_obs: int, rounds: int, batch: int, covariance: bool, cpu: int | None
+) -> dict:
+    """:func:`bench` in a fresh interpreter (a clean heap for the memory figure)."""
+    import subprocess
+
+    spec = json.dumps([n_map, n_obs, rounds, batch, covariance])
+    cmd = [sys.executable, __file__, "--one", spec] + ([] if cpu is None else ["--cpu", str(cpu)])
+    res = subprocess.run(cmd, capture_output=True, text=True, check=True)
+    return json.loads(res.stdout.strip().splitlines()[-1])
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small rounds: a smoke run for CI")
     ap.add_argument("--cpu", type=int, default=None, help="core to pin to (default: first)")
+    ap.add_argument(
+        "--sizes", default="1000,100000,1000000", help="artifacts in the map, comma-separated"
+    )
+    ap.add_argument("--one", help=argparse.SUPPRESS)  # internal: one bench() call, JSON out
     args = ap.parse_args(argv)
     if hasattr(os, "sched_setaffinity"):
         cpu = args.cpu if args.cpu is not None else min(os.sched_getaffinity(0))
         os.sched_setaffinity(0, {cpu})
+    if args.one:
+        n_map, n_obs, rounds, batch, cov = json.loads(args.one)
+        print(json.dumps(bench(n_map, n_obs, rounds, batch, covariance=cov)))
+        return 0
     from rich import box
     from rich.console import Console
     from rich.table import Table
 
-    console = Console(width=120)
+    console = Console(width=140)
+    sizes = [int(v) for v in args.sizes.split(",")]
     n_obs, rounds = (1000, 3) if args.quick else (10_000, 7)
+    if args.quick:
+        sizes = [n for n in sizes if n <= 100_000]
     table = Table(
         title="ArtifactsManager.update, one core, µs per observation (median over rounds)",
         box=box.MARKDOWN,
     )
     cols = ("gate", "artifacts in map", "5 / call: wall", "CPU", f"{n_obs} / call: wall", "CPU")
-    for col in (*cols, "map after"):
+    for col in (*cols, "map after", "bytes / artifact", "build [s]"):
         table.add_column(col, justify="right")
     for cov, gate in ((False, "radius"), (True, "mahalanobis")):
-        for n_map in (1_000, 100_000):
-            w5, c5, st = bench(n_map, n_obs, rounds, 5, covariance=cov)
-            wall, cpu, _ = bench(n_map, n_obs, rounds, n_obs, covariance=cov)
-            table.add_row(
-                gate,
-                f"{n_map:,}",
-                f"{w5:.2f}",
-                f"{c5:.2f}",
-                f"{wall:.2f}",
-                f"{cpu:.2f}",
-                f"{st['artifacts']:,} ({st['stable']:,} stable)",
+        for n_map in sizes:
+            r5, rn = (
+                bench_in_subprocess(n_map, n_obs, rounds, b, cov, args.cpu) for b in (5, n_obs)
             )
+            table.add_row(
+                gate, f"{n_map:,}", f"{r5['wall']:.2f}", f"{r5['cpu']:.2f}", f"{rn['wall']:.2f}",
+                f"{rn['cpu']:.2f}", f"{r5['artifacts']:,} ({r5['stable']:,} stable)",
+                f"{r5['bytes_per_artifact']:,.0f}", f"{r5['build_s']:.0f}",
+            )  # fmt: skip
+            console.print(f"{gate} {n_map:,}: built in {r5['build_s']:.0f} s CPU", style="dim")
     console.print(table)
     console.print(
         f"{n_obs:,} prebuilt observations per round, 80% within ~3 cm of an artifact of their "
         "class, 20% anywhere; 8 classes, radii 0.3-0.8 m, map 1000 x 1000 x 2 m. 'wall': "
-        "perf_counter, 'CPU': thread_time (not inflated by other processes sharing the core)."
+        "perf_counter, 'CPU': thread_time (not inflated by other processes sharing the core). "
+        "'bytes / artifact': RSS growth over the build / artifacts; 'build': CPU s, not timed."
     )
     return 0
 

@@ -76,3 +76,22 @@ def test_covisibility_stamps_are_capped_to_the_newest(monkeypatch: pytest.Monkey
     other = seen_at(2, 0.1, [float(k) for k in range(20, 26)])
     merge._absorb(t, other)  # 7 + 6 = 13 stamps > 8: the newest 4 stay
     assert t.stamps == {k * S for k in range(22, 26)}
+
+
+def test_nothing_in_a_track_grows_with_its_observations(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every per-observation state of a track is capped: the windows (positions, radii for the
+    radius statistic, view angles, covariance weights) at N, the stamps at 2 x the cap, the
+    sensor counts at one key per sensor; the results are those of the last N views."""
+    import artmap.core.tracks as tracks
+
+    monkeypatch.setattr(tracks, "COVISIBILITY_STAMPS", 16)
+    t = ArtifactTrack(1, cobs(0.0, r=0.3, t=0.0), window=4, radius_statistic="upper_quartile",
+                      information=True)  # fmt: skip
+    radii = [0.3 + 0.01 * (k % 7) for k in range(3000)]
+    for k in range(1, 3000):
+        t.add(cobs(0.001 * k, r=radii[k], t=0.1 * k))
+    assert len(t.window) == 4 and t.info_window is not None and len(t.info_window) == 4
+    assert len(t.stamps) <= 32 and len(t.sensor_counts) <= 2 and t.n_obs == 3000
+    last = sorted(radii[-4:])
+    assert t.radius == last[(3 * 3) // 4]  # the upper quartile of the last 4 radii
+    assert t.mean[0] == pytest.approx(0.001 * (2996 + 2997 + 2998 + 2999) / 4)

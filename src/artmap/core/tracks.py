@@ -16,7 +16,6 @@ observation, and on these tiny vectors Python floats are several times faster th
 from __future__ import annotations
 
 import math
-from collections import deque
 from typing import Literal
 
 import numpy as np
@@ -78,6 +77,7 @@ class ArtifactTrack:
         "radius",
         "radius_stat",
         "sensor_counts",
+        "size",
         "stable",
         "stamps",
         "up",
@@ -99,10 +99,11 @@ class ArtifactTrack:
         self.up = up  # unit up axis of the map: the plane across it is the floor plan
         self.id = track_id
         self.class_name = obs.class_name
+        #: the window's capacity N; the windows are lists capped at N, oldest first (a list
+        #: of 10 is ~100 B, a deque ~760 B: a fifth of a track's memory, bench_manager.py)
+        self.size = window
         # (x, y, z, radius, view angle, cos angle, sin angle) per observation
-        self.window: deque[tuple[float, float, float, float, float, float, float]] = deque(
-            maxlen=window
-        )
+        self.window: list[tuple[float, float, float, float, float, float, float]] = []
         self.n_obs = 0
         self.first_seen = obs.stamp
         self.last_seen = obs.stamp
@@ -117,8 +118,8 @@ class ArtifactTrack:
         self.view_angle = 0.0
         #: per windowed observation: its weight 3 / tr S, S and S^-1 (upper triangles), or
         #: None for all once one came without a covariance (then the moving average)
-        self.info_window: deque[tuple[float, _Sym6, _Sym6 | None]] | None = (
-            deque(maxlen=window) if information else None
+        self.info_window: list[tuple[float, _Sym6, _Sym6 | None]] | None = (
+            [] if information else None
         )
         #: the standard error of the mean, upper triangle (xx, xy, xz, yy, yz, zz) [m^2];
         #: None without covariances (the radius gate applies)
@@ -145,6 +146,8 @@ class ArtifactTrack:
     def _add(self, obs: Observation, px: float, py: float, pz: float) -> None:
         a = float(obs.view_angle)
         window = self.window
+        if len(window) >= self.size:
+            del window[0]
         window.append((px, py, pz, float(obs.radius), a, math.cos(a), math.sin(a)))
         self.n_obs += 1
         if obs.distance > self.max_distance:
@@ -209,6 +212,8 @@ class ArtifactTrack:
         # pure Python over the short window: several times faster than numpy's per-call
         # overhead on (10, 3, 3) arrays (benchmarks/bench_manager.py)
         S6 = _upper(obs.covariance)
+        if len(info) >= self.size:
+            del info[0]
         info.append((3.0 / max(S6[0] + S6[3] + S6[5], 1e-12), S6, _sym_inverse(*S6)))
         wsum = mx = my = mz = 0.0
         p0 = p1 = p2 = p3 = p4 = p5 = 0.0
