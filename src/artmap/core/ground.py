@@ -27,14 +27,22 @@ import numpy.typing as npt
 from artmap.core.types import BoolArray, FloatArray
 
 
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """``np.cross`` of two 3-vectors (the same products and differences, without its
+    per-call overhead)."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
+
+
 def horizontal_basis(up: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """A right-handed orthonormal basis ``(e1, e2, up)`` with ``e1, e2`` horizontal."""
     u = np.asarray(up, dtype=np.float64)
     u = u / np.linalg.norm(u)
     helper = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    e1 = np.cross(helper, u)
+    e1 = _cross(helper, u)
     e1 /= np.linalg.norm(e1)
-    return e1, np.cross(u, e1), u
+    return e1, _cross(u, e1), u
 
 
 def ground_points(
@@ -73,33 +81,45 @@ def ground_points(
     e1, e2, u = horizontal_basis(up)
     P = np.asarray(points, dtype=np.float64)
     h = P @ u
-    gx = np.floor(P @ e1 / cell)
-    gy = np.floor(P @ e2 / cell)
+    a, b = P @ e1, P @ e2  # horizontal coordinates [m]
+    gx = np.floor(a / cell)
+    gy = np.floor(b / cell)
     ok = np.isfinite(h) & np.isfinite(gx) & np.isfinite(gy)
     if not ok.any():
         return out
-    x0, y0 = gx[ok].min(), gy[ok].min()
-    nx, ny = gx[ok].max() - x0 + 1, gy[ok].max() - y0 + 1
+    if not ok.all():
+        h, a, b, gx, gy = h[ok], a[ok], b[ok], gx[ok], gy[ok]
+    x0, y0 = gx.min(), gy.min()
+    nx, ny = gx.max() - x0 + 1, gy.max() - y0 + 1
     if nx * ny > max_cells:  # keep the cells nearest the sensor
         side = int(np.sqrt(max_cells)) // 2
-        ok &= (np.abs(gx) < side) & (np.abs(gy) < side)
-        if not ok.any():
+        near = (np.abs(gx) < side) & (np.abs(gy) < side)
+        ok[ok] = near
+        if not near.any():
             return out
-        x0, y0 = gx[ok].min(), gy[ok].min()
-        nx, ny = gx[ok].max() - x0 + 1, gy[ok].max() - y0 + 1
+        h, a, b, gx, gy = h[near], a[near], b[near], gx[near], gy[near]
+        x0, y0 = gx.min(), gy.min()
+        nx, ny = gx.max() - x0 + 1, gy.max() - y0 + 1
     nx_i, ny_i = int(nx), int(ny)
-    ix = (gx[ok] - x0).astype(np.int64)
-    iy = (gy[ok] - y0).astype(np.int64)
-    key = ix * ny_i + iy
-    lowest = np.full(nx_i * ny_i, np.inf)
-    np.minimum.at(lowest, key, h[ok])
-    grid = lowest.reshape(nx_i, ny_i)
+    key = (gx - x0).astype(np.int64) * ny_i + (gy - y0).astype(np.int64)
+    grid = _lowest_per_cell(key, h, nx_i * ny_i).reshape(nx_i, ny_i)
     level = _neighbourhood_quantile(grid, neighbourhood, quantile)
     g = level.reshape(-1)[key]
-    hor = np.hypot(P[ok] @ e1, P[ok] @ e2)
+    hor = np.hypot(a, b)
     below_sensor = g <= -min_depth_below
-    out[np.flatnonzero(ok)] = below_sensor & (h[ok] <= g + tolerance + slope * hor)
+    out[ok] = below_sensor & (h <= g + tolerance + slope * hor)
     return out
+
+
+def _lowest_per_cell(key: npt.NDArray[np.int64], h: FloatArray, cells: int) -> FloatArray:
+    """(cells,) the smallest ``h`` per ``key`` (``inf`` where no point falls): a sort and a
+    ``minimum.reduceat`` (the same minima as ``np.minimum.at``, several times faster)."""
+    lowest = np.full(cells, np.inf)
+    order = np.argsort(key, kind="stable")
+    k = key[order]
+    starts = np.flatnonzero(np.r_[True, k[1:] != k[:-1]])
+    lowest[k[starts]] = np.minimum.reduceat(h[order], starts)
+    return lowest
 
 
 def _neighbourhood_quantile(grid: FloatArray, k: int, q: float) -> FloatArray:
@@ -108,13 +128,15 @@ def _neighbourhood_quantile(grid: FloatArray, k: int, q: float) -> FloatArray:
     Empty cells are ``inf`` in ``grid``; cells without any finite neighbour get ``-inf``
     (no ground level: nothing there is ground).
     """
-    nx, ny = grid.shape
-    pad = np.pad(grid, k, constant_values=np.inf)
-    stack: npt.NDArray[np.float64] = np.stack(
-        [pad[i : i + nx, j : j + ny] for i in range(2 * k + 1) for j in range(2 * k + 1)]
-    )
-    stack.sort(axis=0)  # inf (empty) last
-    count = np.isfinite(stack).sum(axis=0)
-    idx = np.clip(np.floor(q * (count - 1)).astype(np.int64), 0, stack.shape[0] - 1)
-    level = np.take_along_axis(stack, idx[None], axis=0)[0]
+    w = 2 * k + 1
+    pad = np.full((grid.shape[0] + 2 * k, grid.shape[1] + 2 * k), np.inf)
+    pad[k : k + grid.shape[0], k : k + grid.shape[1]] = grid
+    windows = np.lib.stride_tricks.sliding_window_view(pad, (w, w))
+    stack: npt.NDArray[np.float64] = windows.reshape(*grid.shape, w * w)  # a copy (k > 0)
+    if np.may_share_memory(stack, pad):
+        stack = stack.copy()
+    stack.sort(axis=-1)  # inf (empty) last
+    count = np.count_nonzero(stack < np.inf, axis=-1)
+    idx = np.clip(np.floor(q * (count - 1)).astype(np.int64), 0, w * w - 1)
+    level = np.take_along_axis(stack, idx[..., None], axis=-1)[..., 0]
     return np.where(count > 0, level, -np.inf)

@@ -9,9 +9,10 @@ the simulator's ground-truth masks. The detector settings (mask dilation
 ``bleed_px``, ``min_pixels``, ``score``) reproduce the simulator's own
 detections exactly when they match its settings.
 
-Registered in :mod:`artmap.perception.base` as a lazy entry (this module, and
-scipy, are imported when the segmenter is first built), marked as reading
-instance-id images: :func:`artmap.perception.base.reads_instance_ids`.
+Registered in :mod:`artmap.perception.base` as a lazy entry (this module is
+imported when the segmenter is first built), marked as reading instance-id
+images: :func:`artmap.perception.base.reads_instance_ids`. Numpy only: the mask
+dilation works on each mask's bounding box, not the whole image.
 """
 
 from __future__ import annotations
@@ -23,7 +24,6 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from scipy import ndimage
 
 from artmap.core.class_filter import ClassFilter
 from artmap.core.types import Detection
@@ -98,7 +98,6 @@ class InstanceIdSegmenter:
         else:
             self.labels = parse_labels(names, "names option")
         self.class_filter = as_class_filter(classes)
-        self._structure = ndimage.generate_binary_structure(2, 1)
 
     @property
     def class_names(self) -> tuple[str, ...]:
@@ -136,11 +135,12 @@ class InstanceIdSegmenter:
                 f"instance-ids segmenter: expected an (H, W) integer id image, got "
                 f"{ids.dtype} {ids.shape} (it maps instance-id topics, not RGB images)"
             )
-        ids = ids.astype(np.int64, copy=False)
-        positive = ids[ids > 0]
-        if positive.size == 0:
+        if ids.size == 0:
             return []
-        counts = np.bincount(positive.ravel())
+        if ids.dtype.kind == "i" and ids.min() < 0:  # negative ids are background too
+            ids = np.where(ids > 0, ids, 0)
+        counts = np.bincount(ids.ravel())
+        counts[0] = 0
         dets = []
         for inst in np.flatnonzero(counts >= max(self.min_pixels, 1)):
             cls = self.labels.get(int(inst))
@@ -148,6 +148,30 @@ class InstanceIdSegmenter:
                 continue
             mask = ids == inst
             if self.bleed_px > 0:
-                mask = ndimage.binary_dilation(mask, self._structure, iterations=self.bleed_px)
+                dilate_in_place(mask, self.bleed_px)
             dets.append(Detection(cls, self.scores.get(int(inst), self.score), mask))
         return dets
+
+
+def dilate_in_place(mask: npt.NDArray[np.bool_], iterations: int) -> None:
+    """Dilate an (H, W) bool mask by ``iterations`` 4-connected steps, in place.
+
+    The same pixels as ``scipy.ndimage.binary_dilation`` with the cross structure and
+    ``iterations`` (pixels within city-block distance ``iterations`` of the mask, inside
+    the image), worked on the mask's bounding box grown by ``iterations`` only.
+    """
+    rows = np.flatnonzero(mask.any(axis=1))
+    if len(rows) == 0 or iterations <= 0:
+        return
+    cols = np.flatnonzero(mask.any(axis=0))
+    r0, r1 = max(rows[0] - iterations, 0), min(rows[-1] + iterations + 1, mask.shape[0])
+    c0, c1 = max(cols[0] - iterations, 0), min(cols[-1] + iterations + 1, mask.shape[1])
+    m = mask[r0:r1, c0:c1].copy()
+    for _ in range(iterations):
+        grown = m.copy()
+        grown[1:] |= m[:-1]
+        grown[:-1] |= m[1:]
+        grown[:, 1:] |= m[:, :-1]
+        grown[:, :-1] |= m[:, 1:]
+        m = grown
+    mask[r0:r1, c0:c1] = m

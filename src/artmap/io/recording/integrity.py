@@ -26,7 +26,7 @@ import contextlib
 import struct
 import zlib
 from collections import defaultdict
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -77,7 +77,17 @@ def _decompress(data: bytes, compression: str, size: int) -> bytes:
 
 def _mcap_records(raw: bytes) -> dict[int, int]:
     """Messages per channel of an uncompressed MCAP chunk; raises _Damaged on a bad record."""
-    counts: dict[int, int] = defaultdict(int)
+    return mcap_chunk_records(raw)[0]
+
+
+def mcap_chunk_records(
+    raw: bytes, wanted: Collection[int] = (), start: int = -(2**63), stop: int = 2**63
+) -> tuple[dict[int, int], list[tuple[int, int, bytes]]]:
+    """Messages per channel of an uncompressed MCAP chunk, and the messages of the
+    ``wanted`` channel ids with ``start <= log time < stop`` as ``(log time, channel id,
+    payload)`` in file order; raises _Damaged on a record that does not parse."""
+    counts: dict[int, int] = {}
+    out = []
     pos, end = 0, len(raw)
     while pos < end:
         if pos + 9 > end:
@@ -90,15 +100,23 @@ def _mcap_records(raw: bytes) -> dict[int, int]:
         if op == 0x05:
             if length < 22:
                 raise _Damaged(f"message record of {length} bytes at byte {pos}")
-            counts[raw[body] | raw[body + 1] << 8] += 1
+            channel = raw[body] | raw[body + 1] << 8
+            counts[channel] = counts.get(channel, 0) + 1
+            if channel in wanted:
+                (log_time,) = _U64.unpack_from(raw, body + 6)
+                if start <= log_time < stop:
+                    out.append((log_time, channel, raw[body + 22 : body + length]))
         elif op not in (0x03, 0x04):  # schema, channel
             raise _Damaged(f"unexpected record op 0x{op:02x} at byte {pos}")
         pos = body + length
-    return counts
+    return counts, out
 
 
-def check_mcap_chunk(bio: Any, chunk: Any) -> bool:
-    """Check one chunk of an MCAP file against its index entry; True when a CRC was verified.
+def mcap_chunk_header(bio: Any, chunk: Any) -> tuple[int, str, int, int]:
+    """Read one MCAP chunk's record header and compare it with its index entry.
+
+    Leaves ``bio`` at the chunk's payload. Returns ``(crc, compression, compressed size,
+    uncompressed size)``.
 
     Raises:
         _Damaged: with the reason.
@@ -121,6 +139,16 @@ def check_mcap_chunk(bio: Any, chunk: Any) -> bool:
     (csize,) = _U64.unpack(bio.read(8))
     if compression != chunk.compression or csize != chunk.compressed_size:
         raise _Damaged(f"chunk at offset {chunk.chunk_start_offset} differs from its index")
+    return crc, str(compression), csize, size
+
+
+def check_mcap_chunk(bio: Any, chunk: Any) -> bool:
+    """Check one chunk of an MCAP file against its index entry; True when a CRC was verified.
+
+    Raises:
+        _Damaged: with the reason.
+    """
+    crc, compression, csize, size = mcap_chunk_header(bio, chunk)
     data = bio.read(csize)
     try:
         raw = _decompress(data, compression, size)
@@ -137,21 +165,6 @@ def check_mcap_chunk(bio: Any, chunk: Any) -> bool:
     if dict(counts) != expected:
         raise _Damaged(f"chunk at offset {chunk.chunk_start_offset}: message counts differ")
     return bool(crc)
-
-
-def verify_mcap_storage(storage: Any, report: ChunkReport) -> None:
-    """Check every indexed chunk of a ``rosbags`` MCAP storage; drop the corrupt ones."""
-    good = []
-    for chunk in storage.chunks:
-        report.chunks += 1
-        try:
-            if not check_mcap_chunk(storage.bio, chunk):
-                report.without_crc += 1
-        except (_Damaged, struct.error, OSError) as exc:
-            report.bad(str(exc), sum(chunk.channel_count.values()))
-        else:
-            good.append(chunk)
-    storage.chunks[:] = good
 
 
 def add_mcap_crcs(path: str | Path) -> int:

@@ -222,7 +222,7 @@ def pointcloud2_to_xyz(
     Fields are read by their offsets and datatypes through a structured dtype
     of itemsize ``point_step``, so any layout works (padding, extra fields,
     float64 coordinates, big-endian data). Points with a non-finite coordinate
-    are dropped.
+    are dropped. The buffer is read in place (no copy before the float64 conversion).
 
     Returns:
         ((N, 3) points, (N,) intensities or None).
@@ -258,11 +258,25 @@ def pointcloud2_to_xyz(
         raw = np.ascontiguousarray(
             np.lib.stride_tricks.as_strided(buf, shape=(h, w * step), strides=(row_step, 1))
         ).reshape(-1)
-    rec = np.ascontiguousarray(raw).view(dtype)
-    pts = np.stack([rec["x"], rec["y"], rec["z"]], axis=1).astype(np.float64)
-    ok = np.all(np.isfinite(pts), axis=1)
-    inten = rec["intensity"].astype(np.float64)[ok] if len(wanted) == 4 else None
-    return pts[ok], inten
+    if step % 4 == 0 and all(
+        int(fields[name].datatype) == FLOAT32 and o % 4 == 0
+        for name, o in zip(names, offsets, strict=True)
+    ):  # the common layout: float32 fields, read as columns of a (N, step / 4) float32 view
+        flat = raw.view(np.dtype("f4").newbyteorder(order)).reshape(n, step // 4)  # type: ignore[arg-type]
+        columns = [flat[:, o // 4] for o in offsets]
+    else:
+        rec = np.ascontiguousarray(raw).view(dtype)
+        columns = [rec[name] for name in names]
+    pts = np.empty((n, 3))
+    for axis in range(3):
+        pts[:, axis] = columns[axis]
+    total = pts[:, 0] + pts[:, 1]
+    total += pts[:, 2]
+    ok = np.isfinite(total)  # a NaN or an infinity in any coordinate (float64: no overflow)
+    inten = columns[3].astype(np.float64) if len(wanted) == 4 else None
+    if ok.all():
+        return pts, inten
+    return pts[ok], None if inten is None else inten[ok]
 
 
 def xyz_to_pointcloud2_fields(

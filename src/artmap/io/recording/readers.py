@@ -20,9 +20,9 @@ from artmap.io.recording.errors import RecordingError
 from artmap.io.recording.integrity import (
     ChunkReport,
     tolerate_damaged_ros1_index,
-    verify_mcap_storage,
     verify_ros1,
 )
+from artmap.io.recording.mcap_chunks import read_lazily
 
 log = logging.getLogger(__name__)
 
@@ -154,7 +154,9 @@ class RosbagsReader:
         self.last_time: int | None = None
 
     def _verify(self, damaged: set[int] | None) -> None:
-        """Check every chunk once; corrupt ones are dropped (counted in :attr:`chunk_report`)."""
+        """Check every chunk once (an MCAP chunk's payload while it is read, in a reader
+        thread: :mod:`artmap.io.recording.mcap_chunks`); corrupt ones are dropped (counted
+        in :attr:`chunk_report`)."""
         from rosbags.rosbag2.storage_mcap import McapReader
 
         try:
@@ -165,7 +167,7 @@ class RosbagsReader:
                 storages = [inner, *getattr(inner, "storages", ()), *getattr(r, "storages", ())]
                 for storage in storages:
                     if isinstance(storage, McapReader):
-                        verify_mcap_storage(storage, self.chunk_report)
+                        read_lazily(storage, self.chunk_report)
         except AttributeError as exc:  # pragma: no cover - another rosbags layout
             log.debug("chunk checks skipped: %s", exc)
         if self.chunk_report.corrupt:
