@@ -23,6 +23,10 @@ before the cap, for a before/after comparison.
 body, with the default 1 MiB body limit and with the limit off
 (``--ui-limit 0``).
 
+``--hour``: one simulated hour at the camera rate (54,000 frames at 15 frames/s, blocks of
+1,000); ``--plot PNG`` draws RSS and traced memory over data time, ``--csv FILE`` writes the
+samples (``docs/img/memory_hour.png``: ``--hour --plot docs/img/memory_hour.png``).
+
 Run: ``python benchmarks/bench_memory.py`` (``--frames 20000``;
 ``--quick`` for a smoke run; ``--ui [--ui-limit 0]``).
 """
@@ -67,7 +71,31 @@ def frames(loop: int) -> list:
     return [scene.render(T, stamp=0) for T in example_path(loop)]
 
 
-def run(n_frames: int, every: int, loop: int, cap: int | None) -> dict[str, float]:
+def plot(rows: list[tuple[int, float, float]], path: str, title: str) -> None:
+    """RSS and traced memory [MiB] over data time [min] (frames / 15 per s) as a PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    minutes = [r[0] / FPS / 60 for r in rows]
+    fig, ax = plt.subplots(figsize=(7, 3.2), dpi=120)
+    ax.plot(minutes, [r[1] for r in rows], "o-", ms=3, label="RSS")
+    ax.plot(minutes, [r[2] for r in rows], "s-", ms=3, label="tracemalloc (Python objects)")
+    ax.set_xlabel(f"data time [min] ({FPS:.0f} frames/s)")
+    ax.set_ylabel("MiB")
+    ax.set_ylim(0, max(r[1] for r in rows) * 1.15)
+    ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="center right")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def run(
+    n_frames: int, every: int, loop: int, cap: int | None, *, rows_out: list | None = None
+) -> dict[str, float]:
     tracks_module.COVISIBILITY_STAMPS = cap
     rendered = frames(loop)
     mapper = Mapper(config_from_dict({"manager": {"stabilizer": "inline"}}))
@@ -107,6 +135,8 @@ def run(n_frames: int, every: int, loop: int, cap: int | None) -> dict[str, floa
             print(f"    {stat.size_diff / 2**20:+.3f} MiB  {stat.traceback}")
     merged = mapper.finalize()
     print(f"  final map: {len(merged)} artifacts")
+    if rows_out is not None:
+        rows_out.extend(rows)
     return per_k
 
 
@@ -184,6 +214,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--stamps-cap", type=int, default=None,
                     help="co-visibility stamps kept per artifact (0: no cap; default: artmap's)")  # fmt: skip
     ap.add_argument("--quick", action="store_true", help="2000 frames, blocks of 250")
+    ap.add_argument("--hour", action="store_true", help="54000 frames (1 h at 15 frames/s)")
+    ap.add_argument("--plot", help="write the memory-over-time picture here (PNG)")
+    ap.add_argument("--csv", help="write the samples here (frames, RSS MiB, traced MiB)")
     ap.add_argument("--ui", action="store_true", help="the UI server and a 200 MiB body")
     ap.add_argument("--tf", action="store_true", help="the TF buffer over one hour")
     ap.add_argument("--ui-limit", type=int, default=1 << 20, help="body limit [bytes]; 0: off")
@@ -199,8 +232,24 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.quick:
         args.frames, args.every = 2000, 250
+    if args.hour:
+        args.frames, args.every = int(3600 * FPS), 1000
     cap = tracks_module.COVISIBILITY_STAMPS if args.stamps_cap is None else args.stamps_cap or None
-    run(args.frames, args.every, args.loop, cap)
+    rows: list[tuple[int, float, float]] = []
+    t0 = time.process_time()
+    run(args.frames, args.every, args.loop, cap, rows_out=rows)
+    print(f"  {time.process_time() - t0:.0f} s CPU")
+    if args.csv:
+        with open(args.csv, "w") as fh:
+            fh.write("frames,rss_mib,traced_mib\n")
+            fh.writelines(f"{f},{r:.2f},{t:.3f}\n" for f, r, t in rows)
+    if args.plot:
+        title = (
+            f"artmap mapper memory, {args.frames:,} frames of the example room "
+            f"({args.frames / FPS / 60:.0f} min at {FPS:.0f} frames/s), stamps cap {cap}"
+        )
+        plot(rows, args.plot, title)
+        print(f"  picture: {args.plot}")
     return 0
 
 

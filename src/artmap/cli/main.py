@@ -216,7 +216,9 @@ def merge(
     more: Annotated[
         list[Path] | None,
         typer.Argument(
-            help="More maps: a fleet merge of all of them (needs --out).", show_default=False
+            help="More maps: a fleet merge of all of them (needs --out).",
+            show_default=False,
+            metavar="MAP",
         ),
     ] = None,
     out: Annotated[
