@@ -73,6 +73,9 @@ def _draw_objects(ax: Any, plt: Any, gt: GroundTruth, found: Mapping[int, bool])
     """Ground-truth objects: their footprint and a circle of their radius (solid: found)."""
     for obj in gt.objects:
         col = CLASS_COLOURS.get(obj.class_name, "#7f7f7f")
+        if obj.path is not None:  # a moving object: its walk, dash-dotted
+            walk = np.asarray(obj.path)
+            ax.plot(walk[:, 0], walk[:, 1], color=col, lw=1.0, ls="-.", alpha=0.7)
         if obj.size is not None:
             ax.add_patch(
                 _rect_patch(

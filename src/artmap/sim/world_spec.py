@@ -510,6 +510,7 @@ def world_from_dict(
     if not isinstance(data, dict):
         raise WorldError(f"invalid world {source}: the top level must be a mapping")
     prefix = f"invalid world {source}: "
+    data = _on_keys(data)
     section = validated(_Classes, data, WorldError, prefix)
     templates = _user_templates(section.classes, Path(base_dir or "."), prefix)
     token = _USER_CLASSES.set(templates)
@@ -520,6 +521,19 @@ def world_from_dict(
     spec._templates = templates
     check_layout(spec, source)
     return spec
+
+
+def _on_keys(data: dict[str, Any]) -> dict[str, Any]:
+    """``data`` with YAML 1.1's boolean key ``True`` of a fixed object renamed ``on``: PyYAML
+    reads a bare ``on:`` key as ``True`` (like ``yes`` / ``no``), not as the string."""
+    objects = data.get("objects")
+    if not isinstance(objects, list) or not any(isinstance(o, dict) and True in o for o in objects):
+        return data
+    fixed = [
+        {("on" if k is True else k): v for k, v in o.items()} if isinstance(o, dict) else o
+        for o in objects
+    ]
+    return {**data, "objects": fixed}
 
 
 def _user_templates(
