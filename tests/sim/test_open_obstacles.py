@@ -115,3 +115,29 @@ def test_bad_open_obstacles_name_the_field(tiny_world_data: dict, edit, needle: 
     edit(data)
     with pytest.raises(WorldError, match=needle):
         world_from_dict(data, "t.yaml")
+
+
+def test_lidar_rings_under_a_table_top_reach_the_wall_behind(tiny_world_data: dict) -> None:
+    from artmap.sim.sensors import Lidar
+
+    data = _world(tiny_world_data)
+    data["objects"] = data["objects"][:3]  # nothing under the table
+    inst = instantiate(world_from_dict(data, "t.yaml"), 0)
+    model = profile_from_dict(small_profile("ideal")).lidar.model_copy(update={"noise": 0.0})
+    lidar = Lidar(model)
+    # the lidar 0.4 m up at (2.1, 3.0), facing +y, 16 rings at -15, -13, ..., 15 deg; the
+    # table's top spans y 4.6-5.4 at 0.72-0.75 m, the wall's face is at y = 5.95. A ring of
+    # elevation e is at z = 0.4 + (y - 3) tan e: the rings 1-7 deg stay under the top to its
+    # back edge (7 deg: 0.695 m at y = 5.4) and reach the wall; 9 and 11 deg meet the
+    # underside (0.72 m) at y = 3 + 0.32 / tan e = 5.020 and 4.646; 13 and 15 deg pass over
+    # the front edge (0.769 and 0.829 m at y = 4.6) and reach the wall too
+    T = make_transform(np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),
+                       (2.1, 3.0, 0.4))  # fmt: skip
+    p = lidar.render(Scene(inst, nthreads=1), T, np.random.default_rng(0)).points
+    ahead = p[(np.abs(p[:, 1]) < 0.03) & (p[:, 0] > 0)]  # lidar x = map +y, 3 cm of x = 2.1
+    elev = np.degrees(np.arctan2(ahead[:, 2], np.hypot(ahead[:, 0], ahead[:, 1])))
+    for e, y_hit in [(1, 5.95), (3, 5.95), (5, 5.95), (7, 5.95), (9, 5.020), (11, 4.646),
+                     (13, 5.95), (15, 5.95)]:  # fmt: skip
+        ring = ahead[np.abs(elev - e) < 0.5]
+        assert len(ring) >= 2, e
+        assert ring[:, 0] + 3.0 == pytest.approx(y_hit, abs=0.01), e
