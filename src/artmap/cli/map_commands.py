@@ -18,6 +18,13 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from artmap.cli.parallel_options import (
+    CpusPerTaskOpt,
+    MemoryPerTaskOpt,
+    RayOpt,
+    RetriesOpt,
+    executor_from_options,
+)
 from artmap.cli.segment import (
     ClassesOpt,
     ConfOpt,
@@ -30,7 +37,6 @@ from artmap.cli.segment import (
 )
 from artmap.cli.shared_options import (
     OutFolderOpt,
-    RecordingArg,
     print_on,
     reads_recording,
     recording_topics,
@@ -79,6 +85,17 @@ StrictOpt = Annotated[
     bool,
     typer.Option("--strict", help="Exit non-zero (7) when the recording has corrupt chunks."),
 ]
+RecordingsArg = Annotated[
+    list[Path],
+    typer.Argument(
+        help="Recordings: a ROS 1 .bag, a ROS 2 bag folder (or .db3), an .mcap; several, a "
+        "folder of them or a glob map each into OUT/<name>/.",
+        show_default=False,
+    ),
+]
+MapWorkersOpt = Annotated[
+    int, typer.Option(min=1, help="Worker processes for several recordings (one per recording).")
+]
 ListTopicsOpt = Annotated[
     bool, typer.Option("--list-topics", help="List the recording's topics and exit.")
 ]
@@ -117,7 +134,7 @@ def register(app: typer.Typer, console_: Console | None = None) -> None:
 
 @reads_recording
 def map_command(
-    recording: RecordingArg,
+    recordings: RecordingsArg,
     out: OutFolderOpt = Path("artmap-map"),
     config: ConfigOpt = None,
     ids_topic: IdsTopicOpt = None,
@@ -142,19 +159,29 @@ def map_command(
     conf: ConfOpt = 0.25,
     iou: IouOpt = 0.45,
     providers: ProvidersOpt = None,
+    workers: MapWorkersOpt = 2,
+    ray: RayOpt = None,
+    cpus_per_task: CpusPerTaskOpt = 1.0,
+    memory_per_task: MemoryPerTaskOpt = None,
+    retries: RetriesOpt = 0,
     **reading: Any,  # RECORDING_OPTIONS: --sensors, --topics, --rgb-topic, ...
 ) -> None:
     """Map a recording: segment its images, fuse depth and lidar, write the artifacts.
 
     Topics are auto-detected by message type unless given; use
     --segmenter instance-ids for simulated recordings that carry instance-id images.
+    Several recordings (a list, a folder, a glob): one task per recording, in --workers
+    processes or on Ray (--ray), each into OUT/<name>/; a rerun skips those mapped already.
     """
+    from artmap.cli.map_batch import expand_recordings
     from artmap.cli.options import load_cli_config as _load
     from artmap.cli.options import with_recording_options
     from artmap.io.output import writable_folder, write_run_files
 
+    found, batch = expand_recordings(recordings)
     if list_topics:
-        _print_topics(recording)
+        for r in found:
+            _print_topics(r)
         return
     cfg = with_recording_options(
         _load(config, reading["sensors"], {"manager": {"stabilizer": "inline"}}),
@@ -169,8 +196,14 @@ def map_command(
          "checkpoint_every_frames": checkpoint_frames},
     )  # fmt: skip
     rec_cfg = cfg.recording  # --config's recording: section, then --topics, then the flags
-    seg = make_segmenter(segmenter, model, names, classes, conf, iou, providers)
+    seg_args = (segmenter, model, names, classes, conf, iou, providers)
+    seg = make_segmenter(*seg_args)  # a bad model or option fails here, before any task
     writable_folder(out)  # before the recording is read, not after
+    if batch or ray is not None:
+        executor = executor_from_options(workers, ray, cpus_per_task, memory_per_task, retries)
+        _map_batch(found, out, cfg, seg_args, markers, max_frames, strict, executor)
+        return
+    recording = found[0]
     map_path = out / "artifacts.yaml"
     markers_path = out / "markers.mcap" if markers else None
     t0 = time.perf_counter()
@@ -181,6 +214,51 @@ def map_command(
     _print_result(result, map_path, markers_path)
     _check_chunks(result.chunk_report, recording, map_path, strict)
     _print_next(map_path, occupancy)
+
+
+def _map_batch(
+    found: list[Path],
+    out: Path,
+    cfg: Any,
+    seg_args: tuple[Any, ...],
+    markers: bool,
+    max_frames: int | None,
+    strict: bool,
+    executor: Any,
+) -> None:
+    """Several recordings, one task each, into ``out/<name>/``, with a progress bar over
+    the job; a table of what each gave."""
+    from artmap.cli.map_batch import MapJob, map_many, output_folders
+
+    jobs = [MapJob(r, o, cfg, seg_args, markers, max_frames)
+            for r, o in zip(found, output_folders(found, out), strict=True)]  # fmt: skip
+    with Progress(
+        TextColumn(f"[bold]mapping ({executor.name})"), BarColumn(), MofNCompleteColumn(),
+        TextColumn("{task.fields[last]}"), TimeElapsedColumn(), console=err_console,
+    ) as bar:  # fmt: skip
+        task = bar.add_task("recordings", total=len(jobs), last="")
+
+        def on_done(info: dict[str, Any], i: int, n: int) -> None:
+            bar.update(task, completed=i, last=Path(info["recording"]).name)
+
+        infos = map_many(jobs, executor, on_done)
+    table = Table(title=f"{len(jobs)} recordings mapped into {out}")
+    for col in ("recording", "folder", "images", "mapped", "artifacts", "note"):
+        table.add_column(col)
+    corrupt = []
+    for job, info in zip(jobs, infos, strict=True):
+        bad = bool((info.get("corrupt_chunks") or {}).get("corrupt"))
+        if bad:
+            corrupt.append(job.recording)
+        note = "done before" if info.get("resumed") else ("corrupt chunks" if bad else "")
+        table.add_row(str(job.recording), str(job.out), str(info["images"]),
+                      str(info["processed"]), str(info.get("artifacts", "-")), note)  # fmt: skip
+    console.print(table)
+    if corrupt and strict:
+        from artmap.io.recording import RecordingError
+
+        raise RecordingError(f"{len(corrupt)} recordings have corrupt chunks (--strict): "
+                             f"{', '.join(map(str, corrupt))}; the maps of the rest were saved")  # fmt: skip
 
 
 def _print_topics(recording: Path) -> None:
