@@ -45,20 +45,19 @@ def test_a_folder_a_glob_and_a_list_of_recordings(tmp_path: Path) -> None:
 def recordings(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Two short simulated recordings (the tiny world, seeds 0 and 1, 25 frames) in a folder."""
     pytest.importorskip("rosbags")
-    from tests.sim.conftest import TINY, small_profile  # skips without the simulator
-
     from artmap.io.recording import write_recording
     from artmap.sim.floorplan import world_occupancy
     from artmap.sim.profile import profile_from_dict
     from artmap.sim.run import simulate
     from artmap.sim.world_spec import world_from_dict
+    from tests.sim.conftest import TINY, small_profile  # skips without the simulator
 
     folder = tmp_path_factory.mktemp("recordings")
     spec = world_from_dict(TINY)
     for seed in (0, 1):
         frames: list[tuple[Any, list[Any]]] = []
         simulate(spec, profile_from_dict(small_profile("ideal")), seed=seed, setups=("fusion",),
-                 max_frames=25, nthreads=1, on_frame_data=lambda f, d: frames.append((f, d)))  # fmt: skip
+                 max_frames=25, nthreads=1, on_frame_data=lambda f, d, k=frames: k.append((f, d)))  # fmt: skip
         write_recording(folder / f"s{seed}.mcap", frames, overwrite=True,
                         occupancy=world_occupancy(spec))  # fmt: skip
     return folder
