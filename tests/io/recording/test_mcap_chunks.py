@@ -139,3 +139,21 @@ def test_prefetcher_gives_results_in_order_and_stays_bounded() -> None:
     finally:
         p.close()
     assert np.array_equal(started, np.arange(10))
+
+
+def test_the_reader_thread_changes_nothing_mapped(
+    mcap: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def run(depth: int) -> tuple[list, list]:
+        monkeypatch.setattr(mcap_chunks, "PREFETCH", depth)
+        r = open_recording(mcap)
+        try:
+            order = [(m.topic, m.log_time) for m in r.messages(list(r.topics()))]
+        finally:
+            r.close()
+        res = map_recording(mcap, mapper=inline_mapper(), segmenter=InstanceIdSegmenter(),
+                            out_map=tmp_path / f"{depth}.yaml")  # fmt: skip
+        return order, [(a.class_name, a.position.tolist(), a.radius) for a in res.artifacts]
+
+    serial, threaded = run(0), run(3)
+    assert serial == threaded and len(serial[1]) > 0

@@ -162,6 +162,7 @@ class Progress:
     processed: int = 0
     skipped: dict[str, int] = field(default_factory=dict)
     notes: dict[str, int] = field(default_factory=dict)
+    #: stable artifacts (counted at most every 0.25 s while mapping; at the end: the final map)
     artifacts: int = 0
 
     @property
@@ -433,10 +434,14 @@ class RecordingSource:
 class _ProgressSink:
     """Keeps :class:`Progress` in step with the run and calls the progress callback."""
 
+    #: how often the stable artifacts are counted [s, wall clock] (counting copies them all)
+    COUNT_EVERY_S = 0.25
+
     def __init__(self, source: RecordingSource, callback: Callable[[Progress], None] | None):
         self.source = source
         self.callback = callback
         self.progress = Progress(total_images=source.total)
+        self._counted = -float("inf")
 
     def _update(self, state: RunState) -> None:
         p = self.progress
@@ -449,12 +454,16 @@ class _ProgressSink:
 
     def on_frame(self, state: RunState) -> None:
         self._update(state)
-        self.progress.artifacts = len(state.mapper.stable_artifacts())
+        now = time.perf_counter()
+        if now - self._counted >= self.COUNT_EVERY_S:  # a snapshot of every stable artifact
+            self._counted = now
+            self.progress.artifacts = len(state.mapper.stable_artifacts())
         if self.callback is not None:
             self.callback(self.progress)
 
     def finish(self, state: RunState) -> None:
         self._update(state)
+        self.progress.artifacts = len(state.mapper.stable_artifacts())
 
 
 class _MarkerSink:

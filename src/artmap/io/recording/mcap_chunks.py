@@ -40,7 +40,8 @@ from artmap.io.recording.integrity import (
 
 log = logging.getLogger(__name__)
 
-#: chunks decoded ahead of the consumer (bounded memory: about this many chunks' bytes)
+#: chunks decoded ahead of the consumer in the reader thread (bounded memory: about this
+#: many chunks' bytes); 0: no reader thread, each chunk decoded when the merge needs it
 PREFETCH = 3
 
 
@@ -105,7 +106,8 @@ def decode_chunk(
 
 
 class ChunkPrefetcher:
-    """Decodes chunks in the order they will be asked for, ``depth`` ahead, in one thread.
+    """Decodes chunks in the order they will be asked for, ``depth`` ahead, in one thread
+    (``depth=0``: in the caller's thread, when asked for).
 
     ``decode(chunk)`` runs in the thread; :meth:`next` returns the results in order.
     """
@@ -113,17 +115,21 @@ class ChunkPrefetcher:
     def __init__(self, chunks: list[Any], decode: Callable[[Any], Any], depth: int) -> None:
         self._todo = deque(chunks)
         self._decode = decode
-        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="artmap-mcap")
+        self._pool = (
+            ThreadPoolExecutor(max_workers=1, thread_name_prefix="artmap-mcap") if depth else None
+        )
         self._ahead: deque[Future[Any]] = deque()
-        for _ in range(max(1, depth)):
+        for _ in range(depth):
             self._submit()
 
     def _submit(self) -> None:
-        if self._todo:
+        if self._todo and self._pool is not None:
             self._ahead.append(self._pool.submit(self._decode, self._todo.popleft()))
 
     def next(self) -> Any:
         """The next chunk's result (an error in the thread is raised here)."""
+        if self._pool is None:
+            return self._decode(self._todo.popleft())
         future = self._ahead.popleft()
         self._submit()
         return future.result()
@@ -131,7 +137,8 @@ class ChunkPrefetcher:
     def close(self) -> None:
         """Cancel what is queued, wait for the chunk being decoded (milliseconds)."""
         self._todo.clear()
-        self._pool.shutdown(wait=True, cancel_futures=True)
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _messages(

@@ -1,0 +1,344 @@
+"""``artmap map`` end to end on a recording, and ``Mapper.process`` at large map sizes (issue 16).
+
+Prints, for a recording made by ``artmap simulate --bag`` (the ``instance-ids``
+segmenter, so no network is timed):
+
+1. end to end: ``artmap map REC --segmenter instance-ids --no-markers -o TMP`` run as a
+   subprocess ``--repeat`` times: wall time, CPU time (user + sys of the child, all its
+   threads), peak RSS, frames per second and x realtime (robot time / wall time), and the
+   load average before each run (the wall figures mean something only when it is low);
+2. start-up: the same command until its first frame is mapped (a wrapper exits the child
+   right after the first ``RunLoop.step``), the whole ``--max-frames 1`` command, and
+   ``artmap --help``, each as medians of ``--repeat`` runs (warm numba cache);
+3. where the time goes: the run in this process with every stage wrapped (main-thread
+   CPU time per stage; the reader thread's own work shows as process CPU beyond the
+   main thread's): reading (the MCAP reader, CDR deserialisation separately), frame
+   assembly (TF lookups, depth / lidar / id image decoding), the segmenter, estimation
+   (scan projection + ground, camera and lidar centroids) and the manager;
+4. ``Mapper.process`` overhead beyond estimation with 100, 10k and 100k artifacts in the
+   map (``--sizes``): the recording's first ``--frames`` frames mapped again and again by
+   a mapper whose manager already holds N artifacts (random, 1 km x 1 km, half stable);
+   per frame, the time in ``process`` minus the time in the estimation kernels, CPU-time
+   medians (the manager's share printed beside it).
+
+Run: ``python benchmarks/bench_pipeline.py office.mcap`` (``--skip-e2e`` for the in-process
+parts only, ``--sizes 100,10000`` for fewer sizes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections import defaultdict
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ARTMAP = [sys.executable, "-m", "artmap.cli.main"]
+FIRST_FRAME = (
+    "import os, sys\n"
+    "from artmap.run import RunLoop\n"
+    "step = RunLoop.step\n"
+    "def first(self, item):\n"
+    "    step(self, item)\n"
+    "    os._exit(0)\n"
+    "RunLoop.step = first\n"
+    "from artmap.cli.main import main\n"
+    "main(sys.argv[1:])\n"
+)
+
+
+def child(cmd: list[str]) -> tuple[float, float, float]:
+    """Run ``cmd``: (wall [s], CPU user + sys [s], peak RSS [MB]) of that child alone."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode:
+        raise SystemExit(f"{' '.join(cmd)} failed with exit code {proc.returncode}")
+    return wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024
+
+
+def recording_facts(path: Path) -> tuple[int, float]:
+    """(instance-id images, robot time [s] from the first to the last message)."""
+    from artmap.io.recording import open_recording
+
+    r = open_recording(path)
+    try:
+        images = max(t.count for name, t in r.topics().items() if "instance_ids" in name)
+        inner = r._reader  # type: ignore[attr-defined]
+        return images, (inner.end_time - inner.start_time) / 1e9
+    finally:
+        r.close()
+
+
+def end_to_end(path: Path, repeat: int) -> None:
+    images, robot_s = recording_facts(path)
+    print(f"\n## end to end: {path} ({images} images, {robot_s:.1f} s of robot time, "
+          f"{path.stat().st_size / 1e9:.2f} GB)")  # fmt: skip
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [*ARTMAP, "map", str(path), "--segmenter", "instance-ids", "--no-markers"]
+        child([*cmd, "-o", f"{tmp}/warm", "--max-frames", "2"])  # numba cache warm
+        for k in range(repeat):
+            load = os.getloadavg()[0]
+            wall, cpu, rss = child([*cmd, "-o", f"{tmp}/run{k}"])
+            rows.append((wall, cpu, rss))
+            print(f"run {k}: wall {wall:.2f} s, CPU {cpu:.2f} s, peak RSS {rss:.0f} MB "
+                  f"(load before: {load:.2f})")  # fmt: skip
+        wall = statistics.median(r[0] for r in rows)
+        cpu = statistics.median(r[1] for r in rows)
+        print(f"median: wall {wall:.2f} s = {images / wall:.0f} frames/s = "
+              f"{robot_s / wall:.1f}x realtime; CPU {cpu:.2f} s ({robot_s / cpu:.1f}x "
+              f"realtime per CPU second); peak RSS {max(r[2] for r in rows):.0f} MB")  # fmt: skip
+        print(f"target >= 50x realtime on 2 cores (wall <= {robot_s / 50:.2f} s): "
+              f"{'met' if robot_s / wall >= 50 else 'missed'}")  # fmt: skip
+        startup(path, tmp, repeat)
+
+
+def startup(path: Path, tmp: str, repeat: int) -> None:
+    cmd = ["map", str(path), "--segmenter", "instance-ids", "--no-markers"]
+    cases: dict[str, Callable[[int], list[str]]] = {
+        "start-up to the first frame mapped": lambda k: [
+            sys.executable, "-c", FIRST_FRAME, *cmd, "-o", f"{tmp}/first{k}"],
+        "whole command with --max-frames 1": lambda k: [
+            *ARTMAP, *cmd, "-o", f"{tmp}/one{k}", "--max-frames", "1"],
+        "artmap --help": lambda k: [*ARTMAP, "--help"],
+        "python -c pass": lambda k: [sys.executable, "-c", "pass"],
+    }  # fmt: skip
+    print("\n## start-up (warm numba cache), medians")
+    got: dict[str, list[tuple[float, float, float]]] = defaultdict(list)
+    for k in range(repeat):  # interleaved
+        for name, make in cases.items():
+            got[name].append(child(make(k)))
+    for name, rows in got.items():
+        wall = statistics.median(r[0] for r in rows)
+        cpu = statistics.median(r[1] for r in rows)
+        print(f"{name:36s} wall {wall:.2f} s, CPU {cpu:.2f} s")
+    first = statistics.median(r[0] for r in got["start-up to the first frame mapped"])
+    print(f"target start-up <= 1 s: {'met' if first <= 1.0 else 'missed'}")
+
+
+class Stages:
+    """CPU time per stage in the main thread (``time.thread_time``: the figures hold under
+    load too): methods wrapped, nesting subtracted."""
+
+    def __init__(self) -> None:
+        self.wall: dict[str, float] = defaultdict(float)
+        self._stack: list[str] = []
+
+    def wrap(self, owner: Any, name: str, stage: str) -> None:
+        fn = getattr(owner, name)
+
+        def timed(*a: Any, **k: Any) -> Any:
+            return self.timed(stage, fn, *a, **k)
+
+        setattr(owner, name, timed)
+
+    def wrap_generator(self, owner: Any, name: str, stage: str) -> None:
+        fn = getattr(owner, name)
+
+        def timed(*a: Any, **k: Any) -> Any:
+            it = iter(self.timed(stage, fn, *a, **k))
+            while True:
+                try:
+                    item = self.timed(stage, next, it)
+                except StopIteration:
+                    return
+                yield item
+
+        setattr(owner, name, timed)
+
+    def timed(self, stage: str, fn: Callable[..., Any], *a: Any, **k: Any) -> Any:
+        self._stack.append(stage)
+        t0 = time.thread_time()
+        try:
+            return fn(*a, **k)
+        finally:
+            dt = time.thread_time() - t0
+            self._stack.pop()
+            self.wall[stage] += dt
+            if self._stack:
+                self.wall[self._stack[-1]] -= dt  # the outer stage's own time only
+
+
+def stage_split(path: Path) -> None:
+    """The run in this process, every stage wrapped; prints the split."""
+    import threading
+
+    from rosbags.highlevel import AnyReader
+
+    import artmap.core.pipeline as pipeline
+    from artmap.core.manager import ArtifactsManager
+    from artmap.io.recording import map_recording
+    from artmap.io.recording.assemble import FrameBuilder
+    from artmap.io.recording.readers import RosbagsReader
+    from artmap.perception.instance_ids import InstanceIdSegmenter
+
+    s = Stages()
+    s.wrap_generator(RosbagsReader, "messages", "reading (MCAP, main thread)")
+    s.wrap(AnyReader, "deserialize", "CDR deserialisation")
+    s.wrap(FrameBuilder, "build", "frame assembly (TF, decoding)")
+    s.wrap(InstanceIdSegmenter, "segment", "instance-ids segmenter")
+    s.wrap(pipeline.ArtifactsMapper, "process", "Mapper.process (the rest)")
+    _wrap_estimation(s, pipeline)
+    s.wrap(ArtifactsManager, "update", "manager")
+    s.wrap(ArtifactsManager, "stabilize", "manager")
+    mapper = _mapper()
+    with tempfile.TemporaryDirectory() as tmp:
+        t0, c0, m0 = time.perf_counter(), time.process_time(), time.thread_time()
+        res = map_recording(path, mapper=mapper, segmenter=InstanceIdSegmenter(),
+                            out_map=Path(tmp) / "a.yaml")  # fmt: skip
+        total, cpu, main = (
+            time.perf_counter() - t0,
+            time.process_time() - c0,
+            time.thread_time() - m0,
+        )
+    print(f"\n## where the time goes (one run in this process, {res.progress.processed} frames, "
+          f"{len(res.artifacts)} artifacts)")  # fmt: skip
+    for stage, wall in sorted(s.wall.items(), key=lambda kv: -kv[1]):
+        print(f"{stage:40s} {wall:6.2f} s  {1e3 * wall / res.progress.processed:6.2f} ms/frame")
+    print(f"{'the rest (run loop, sinks, checkpoints)':40s} {main - sum(s.wall.values()):6.2f} s")
+    print(f"wall {total:.2f} s; CPU {cpu:.2f} s, of which the main thread {main:.2f} s (the "
+          f"reader thread and others: {cpu - main:.2f} s); threads now: "
+          f"{threading.active_count()}")  # fmt: skip
+
+
+def _wrap_estimation(s: Stages, pipeline: Any) -> None:
+    for name in ("camera_centroid", "lidar_centroid", "exclusive_lidar_points"):
+        s.wrap(pipeline, name, "estimation")
+    proj = pipeline.LidarProjection
+    from_scan = proj.from_scan
+
+    def timed(*a: Any, **k: Any) -> Any:
+        return s.timed("estimation", from_scan, *a, **k)
+
+    proj.from_scan = staticmethod(timed)  # from_scan was bound to the class already
+
+
+def _mapper() -> Any:
+    from artmap.config import config_from_dict
+    from artmap.mapper import Mapper
+
+    return Mapper(config_from_dict({"manager": {"stabilizer": "inline"}}))
+
+
+def frames_of(path: Path, n: int) -> list[tuple[Any, list[Any]]]:
+    """The recording's first ``n`` mapped frames with their detections (prebuilt)."""
+    from artmap.io.recording import RecordingConfig
+    from artmap.io.recording.mapping import RecordingSource, resolve_topics
+    from artmap.io.recording.readers import open_recording
+    from artmap.perception.instance_ids import InstanceIdSegmenter
+
+    seg = InstanceIdSegmenter()
+    r = open_recording(path)
+    cfg = RecordingConfig()
+    topics = r.topics()
+    resolved = resolve_topics(topics, cfg.topics, want_ids=True)
+    out = []
+    try:
+        for item in RecordingSource(r, topics, resolved, cfg, segmenter=seg, want_ids=True):
+            if item.frame is not None:
+                out.append((item.frame, seg.segment(item.image)))
+            if len(out) >= n:
+                break
+    finally:
+        r.close()
+    return out
+
+
+def process_overhead(path: Path, sizes: list[int], n_frames: int, rounds: int) -> None:
+    """``Mapper.process`` minus its estimation kernels, per frame, at each map size."""
+    import artmap.core.pipeline as pipeline
+
+    here = Path(__file__).resolve().parent
+    sys.path.insert(0, str(here))
+    import bench_manager as bm
+
+    frames = frames_of(path, n_frames)
+    print(f"\n## Mapper.process overhead beyond estimation ({len(frames)} frames, "
+          f"{sum(len(d) for _, d in frames)} detections, {rounds} rounds, CPU-time medians)")  # fmt: skip
+    est = {"t": 0.0}
+    clock = time.thread_time
+
+    def counted(fn: Callable[..., Any]) -> Callable[..., Any]:
+        def run(*a: Any, **k: Any) -> Any:
+            t0 = clock()
+            try:
+                return fn(*a, **k)
+            finally:
+                est["t"] += clock() - t0
+
+        return run
+
+    for name in ("camera_centroid", "lidar_centroid", "exclusive_lidar_points"):
+        setattr(pipeline, name, counted(getattr(pipeline, name)))
+    pipeline.LidarProjection.from_scan = staticmethod(counted(pipeline.LidarProjection.from_scan))  # type: ignore[method-assign]
+    for size in sizes:
+        rng = np.random.default_rng(0)
+        pos = rng.random((size, 3)) * bm.EXTENT + np.array([200.0, 200.0, 0.0])
+        cls = rng.integers(0, len(bm.CLASSES), size)
+        rad = rng.uniform(0.3, 0.8, size)
+        truth = [(bm.CLASSES[c], p, r) for c, p, r in zip(cls, pos, rad, strict=True)]
+        mapper = _mapper()
+        mapper.manager = bm.build_from(truth, rng)  # N artifacts, half stable (not timed)
+        mgr = {"t": 0.0}
+        update = mapper.manager.update
+
+        def timed_update(obs: Any, update: Any = update, mgr: Any = mgr) -> Any:
+            t0 = clock()
+            try:
+                return update(obs)
+            finally:
+                mgr["t"] += clock() - t0
+
+        mapper.manager.update = timed_update  # type: ignore[method-assign]
+        per: list[float] = []
+        per_mgr: list[float] = []
+        for k in range(rounds + 1):
+            for frame, dets in frames:
+                est["t"] = mgr["t"] = 0.0
+                t0 = clock()
+                mapper.process(frame, dets, on_error="skip")
+                total = clock() - t0
+                if k:  # the first round warms up
+                    per.append(1e3 * (total - est["t"]))
+                    per_mgr.append(1e3 * mgr["t"])
+        over = statistics.median(per)
+        print(f"{size:>7d} artifacts ({len(mapper.manager)} after): overhead "
+              f"{over:.3f} ms/frame (manager {statistics.median(per_mgr):.3f} ms); target "
+              f"<= 0.5 ms: {'met' if over <= 0.5 else 'missed'}")  # fmt: skip
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("recording", type=Path)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--sizes", default="100,10000,100000")
+    ap.add_argument("--frames", type=int, default=60)
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--skip-e2e", action="store_true", help="only the in-process parts")
+    ap.add_argument("--only", choices=("stages", "overhead"), help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.only == "stages":
+        return stage_split(args.recording)
+    if args.only == "overhead":
+        sizes = [int(s) for s in args.sizes.split(",")]
+        return process_overhead(args.recording, sizes, args.frames, args.rounds)
+    print(f"{os.cpu_count()} CPUs; load average now {os.getloadavg()[0]:.2f}")
+    if not args.skip_e2e:
+        end_to_end(args.recording, args.repeat)
+    for part in ("stages", "overhead"):  # each in a fresh process (no wrappers left over)
+        subprocess.run([sys.executable, __file__, *sys.argv[1:], "--only", part], check=True)
+
+
+if __name__ == "__main__":
+    main()
