@@ -287,17 +287,16 @@ def _radius_counts(
             count = own
             for o in range(n_off):
                 nk = kk + offsets[o]
+                # the whole cell without a branch per point (an unpredictable branch costs
+                # more than the few extra tests), the cap checked after each cell
                 for q in range(start[nk], start[nk + 1]):
                     ddx = sp[3 * q] - px
                     ddy = sp[3 * q + 1] - py
                     ddz = sp[3 * q + 2] - pz
-                    if ddx * ddx + ddy * ddy + ddz * ddz <= r2:
-                        count += 1
-                        if count >= cap:
-                            break
+                    count += np.int64(ddx * ddx + ddy * ddy + ddz * ddz <= r2)
                 if count >= cap:
                     break
-            counts[order[i]] = count
+            counts[order[i]] = min(count, cap)
         j = b
 
 
@@ -658,6 +657,48 @@ N_PARAMS = 20
 _KEY_LIMIT = 2.0**62  # voxel grids with more cells take the sorted path
 
 
+@njit(cache=True, nogil=True)
+def count_set(mask: np.ndarray, words: np.ndarray) -> tuple[int, int, int]:
+    """``(n, lo, hi)``: the number of nonzero bytes of the flat uint8 ``mask`` and a span
+    ``[lo, hi)`` holding all of them (``lo`` a multiple of 8; ``(0, 0)`` when empty).
+
+    ``words``: the mask's first ``8 * (len // 8)`` bytes as uint64. Empty stretches are
+    skipped 32 bytes at a time, a nonzero word counted with a bit fold (faster than
+    ``np.count_nonzero`` on a mostly empty image).
+    """
+    lo8 = np.uint64(0x0101010101010101)
+    total = 0
+    first = -1
+    last = -1
+    nw = words.shape[0]
+    w = 0
+    while w < nw:
+        if w + 4 <= nw and (words[w] | words[w + 1] | words[w + 2] | words[w + 3]) == 0:
+            w += 4
+            continue
+        x = words[w]
+        if x != 0:
+            if first < 0:
+                first = w
+            last = w
+            x |= x >> np.uint64(4)  # bit 0 of each byte: the OR of its 8 bits
+            x |= x >> np.uint64(2)
+            x |= x >> np.uint64(1)
+            total += np.int64(((x & lo8) * lo8) >> np.uint64(56))
+        w += 1
+    lo = 8 * first if first >= 0 else -1
+    hi = 8 * (last + 1)
+    for i in range(8 * nw, mask.shape[0]):  # the bytes past the last word
+        if mask[i] != 0:
+            total += 1
+            if lo < 0:
+                lo = 8 * nw
+            hi = mask.shape[0]
+    if lo < 0:
+        return 0, 0, 0
+    return total, lo, hi
+
+
 def camera_work_sizes(n: int, n_bins: int) -> tuple[int, int, int]:
     """Work-buffer lengths (hash table int64, int64, float64) :func:`camera_cloud_stats`
     needs for ``n`` mask pixels and ``n_bins`` depth-cluster bins.
@@ -684,6 +725,8 @@ def camera_cloud_stats(
     prm: np.ndarray,
     lut: np.ndarray,
     n_set: int,
+    px_lo: int,
+    px_hi: int,
     table: np.ndarray,
     ws64: np.ndarray,
     wsf: np.ndarray,
@@ -699,9 +742,8 @@ def camera_cloud_stats(
     survivors. Pass 1 reads each mask pixel once (8 at a time where the mask is
     empty) and keeps the back-projected points; the voxel grid is a hash table of
     the occupied voxels (work proportional to the points and the voxels, not to the
-    bounding box: a mask bleeding onto a wall metres behind costs no more per point),
-    with the last voxel cached (neighbouring pixels share voxels); the radius search
-    runs on a grid of the voxel centroids.
+    bounding box: a mask bleeding onto a wall metres behind costs no more per point);
+    the radius search runs on a grid of the voxel centroids.
 
     Args:
         mask: (H*W,) uint8 view of the boolean mask; ``words``: its first
@@ -709,7 +751,8 @@ def camera_cloud_stats(
         depth: (H*W,) depth [m] (float32 or float64).
         prm: (N_PARAMS,) float64 parameter record (the ``P_*`` indices).
         lut: the depth-cluster bin lookup table.
-        n_set: number of nonzero mask pixels.
+        n_set: number of nonzero mask pixels; ``px_lo``, ``px_hi``: a span of pixels
+            holding all of them, ``px_lo`` a multiple of 8 (:func:`count_set`).
         table, ws64, wsf: work buffers of :func:`camera_work_sizes` (n_set) elements or
             more; the first half of ``table`` must be -1 (it is left that way).
         out: (N_STATS,) float64, filled with ``[n_valid, n_kept, sum xyz, min xyz, max xyz,
@@ -759,10 +802,12 @@ def camera_cloud_stats(
     mxx = mxy = mxz = -np.inf
     nv = 0
     tail = 8 * nw
-    row = 0
-    row_start = 0
-    i = 0
-    while i < npx:
+    px_lo = max(px_lo - px_lo % 8, 0)  # word aligned
+    px_hi = min(px_hi, npx)
+    row = px_lo // width
+    row_start = row * width
+    i = px_lo
+    while i < px_hi:
         if i < tail and (i & 7) == 0 and words[i >> 3] == 0:
             i += 8
             continue

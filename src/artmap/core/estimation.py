@@ -139,13 +139,18 @@ def _make_bin_lut(
 _cached_bin_lut = functools.lru_cache(maxsize=32)(_make_bin_lut)
 
 
+_BYTE_KINDS = (np.dtype(np.bool_), np.dtype(np.uint8), np.dtype(np.int8))
+
+
 def _flat_mask(mask: BoolArray) -> tuple[np.ndarray, np.ndarray]:
     """A boolean image as flat uint8 bytes (no copy when possible) and its 8-byte words."""
-    m = np.asarray(mask)
-    if m.dtype not in (np.bool_, np.uint8, np.int8):
+    m = mask if isinstance(mask, np.ndarray) else np.asarray(mask)
+    if m.dtype not in _BYTE_KINDS:
         m = m != 0
-    m = np.ascontiguousarray(m).reshape(-1).view(np.uint8)
-    if m.ctypes.data % 8:
+    if not m.flags.c_contiguous:
+        m = np.ascontiguousarray(m)
+    m = m.reshape(-1).view(np.uint8)
+    if m.__array_interface__["data"][0] % 8:  # (``.ctypes`` costs several microseconds)
         m = m.copy()
     return m, m[: len(m) // 8 * 8].view(np.uint64)
 
@@ -203,21 +208,23 @@ def _estimate(
     :func:`artmap.core.geometry.level_rotation`); the cross half width is the level
     frame's too. ``extents`` (for the uncertainty model) stay in the camera frame.
     """
-    n = int(stats[1])
-    extents = stats[8:11] - stats[5:8]
-    flat = stats[14:17] - stats[11:14]
+    s = stats.tolist()  # Python floats: a few numpy calls on 3-vectors cost more
+    n = int(s[1])
+    extents = [s[8] - s[5], s[9] - s[6], s[10] - s[7]]
+    flat_x, flat_z = s[14] - s[11], s[16] - s[13]
     if axes == "horizontal":
-        size = 0.5 * (flat[0] + flat[2])
+        size = 0.5 * (flat_x + flat_z)
     else:
-        e = np.sort(extents)
+        e = sorted(extents)
         size = 0.5 * (e[1] + e[2])
     centroid = stats[2:5] / n
+    seen = centroid if level is LEVEL else level @ centroid  # the identity: exact
     return CentroidEstimate(
         centroid,
         float(scale * size),
         n,
-        cross_half_extent(level @ centroid, flat[0], flat[2]),
-        extents=extents,
+        cross_half_extent(seen, flat_x, flat_z),
+        extents=np.array(extents),
     )
 
 
@@ -335,11 +342,34 @@ def _camera_record(
     min_depth: float,
     dtype: str,
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]:
-    """:func:`_make_camera_record`, cached per parameters (the record is read-only)."""
+    """:func:`_make_camera_record`, cached per parameters (the record is read-only).
+
+    The last record is kept beside the LRU cache under the identity of its (frozen)
+    parameter objects: a mapper calls with the same objects for every mask, and hashing
+    the parameter models costs more than the rest of a small mask's Python side.
+    """
+    last = _LAST_RECORD.value
+    if (
+        last is not None
+        and last[0] is params
+        and last[1] is intrinsics
+        and last[2] == min_depth
+        and last[3] == dtype
+    ):
+        return last[4]
     try:
-        return _cached_camera_record(params, intrinsics, min_depth, dtype)
+        record = _cached_camera_record(params, intrinsics, min_depth, dtype)
     except TypeError:  # unhashable parameters
         return _make_camera_record(params, intrinsics, min_depth, dtype)
+    _LAST_RECORD.value = (params, intrinsics, min_depth, dtype, record)
+    return record
+
+
+class _LastRecord(threading.local):
+    value: tuple | None = None  # (params, intrinsics, min_depth, dtype, record)
+
+
+_LAST_RECORD = _LastRecord()
 
 
 def _make_camera_record(
@@ -407,13 +437,14 @@ def camera_centroid(
         The estimate, or None when fewer than ``params.min_points`` points survive.
     """
     flat, words = _flat_mask(mask)
-    d = np.ascontiguousarray(depth).reshape(-1)
-    if d.dtype not in (np.float32, np.float64):
+    d = depth if isinstance(depth, np.ndarray) and depth.flags.c_contiguous else None
+    d = (np.ascontiguousarray(depth) if d is None else d).reshape(-1)
+    if d.dtype.char not in "fd":
         d = d.astype(np.float64)
     if len(d) != len(flat):
         raise InputError(f"mask has {len(flat)} pixels, depth has {len(d)}")
-    prm, lut = _camera_record(params, intrinsics, float(min_depth), d.dtype.name)
-    n_set = int(np.count_nonzero(flat))
+    prm, lut = _camera_record(params, intrinsics, float(min_depth), d.dtype.char)
+    n_set, px_lo, px_hi = _kernels.count_set(flat, words)
     if n_set < params.min_points:
         return None
     n_bins = int(prm[_kernels.P_N_BINS])
@@ -421,7 +452,7 @@ def camera_centroid(
     stats = _WORK.out
     try:
         _kernels.camera_cloud_stats(
-            flat, words, d, prm, lut, n_set, table, ws64, wsf, stats, _level(level)
+            flat, words, d, prm, lut, n_set, px_lo, px_hi, table, ws64, wsf, stats, _level(level)
         )
     except BaseException:
         _WORK.reset()  # the voxel table may not be all -1 any more
