@@ -123,3 +123,15 @@ def test_a_walk_through_an_obstacle_is_refused(tiny_world_data: dict) -> None:
         WorldError, match=r"objects\[3\]\.moves: the path .* runs into obstacles\[0\]"
     ):
         world_from_dict(data, "t.yaml")
+
+
+def test_the_report_names_the_moving_objects() -> None:
+    from artmap.eval.report import run_markdown
+
+    gt = ground_truth_from_dict({"objects": [
+        {"id": 1, "class": "person", "position": [2, 4.5, 0.9], "radius": 0.33,
+         "path": [[2, 4.5], [8, 4.5]]}]})  # fmt: skip
+    art = Artifact(1, "person", np.array([5.0, 4.6, 0.9]), 0.3, 0.0, 0.001, 10, 0, 1, True)
+    md = run_markdown(evaluate([art], gt))
+    assert "| moving objects / artifacts on their paths (not scored) | 1 / 1 |" in md
+    assert "| objects | 0 |" in md and "| artifacts (detections) | 0 |" in md

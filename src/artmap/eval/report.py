@@ -74,6 +74,11 @@ def run_markdown(ev: RunEvaluation, title: str = "") -> str:
         lines.append(f"| objects the detector ever saw | {ev.seen_objects} |")
     if ev.far_objects is not None:
         lines.append(f"| {_FAR_LABEL} | {far_cell(ev)} |")
+    if ev.moving_objects:
+        lines.append(
+            f"| moving objects / artifacts on their paths (not scored) | {ev.moving_objects} / "
+            f"{ev.moving_artifacts} |"
+        )
     lines += ["", "| class | objects | found |", "|---|---|---|"]
     for cls, n in ev.objects_by_class.items():
         lines.append(f"| {cls} | {n} | {ev.found_by_class.get(cls, 0)} |")
