@@ -100,7 +100,7 @@ def _check_moving(
         for k in range(len(pts) - 1 if motion.mode == "back_and_forth" else len(pts)):
             p, q = pts[k], pts[(k + 1) % len(pts)]
             if math.dist(p, q) < 1e-6:
-                fail(f"objects[{i}].moves: points {k} and {k + 1} coincide")
+                fail(f"objects[{i}].moves: points {k} and {(k + 1) % len(pts)} coincide")
             body = segment_rect(p, q, half)
             seg = f"objects[{i}].moves: the path {list(p)}->{list(q)}"
             for kind, rects in (("walls", walls), ("obstacles", obstacles), ("objects", fixed)):
