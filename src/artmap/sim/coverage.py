@@ -20,7 +20,9 @@ would drive up to them. With ``path.coverage.enabled`` the planner does that
    The drive must keep ``robot_radius`` clear of walls, obstacles and objects.
 3. Objects no such drive reaches stay as they are (counted in the log).
 
-This changes only the route. Everything it adds is the robot looking straight at
+Open obstacles (racks, tables) block the line of sight up to their height as if solid
+(a conservative count), and moving objects get no detour (:func:`artmap.sim.world.instantiate`
+leaves them out). This changes only the route. Everything it adds is the robot looking straight at
 an object it would otherwise have missed, which is what the paper's teleoperated
 runs did.
 """

@@ -3,7 +3,9 @@
 What a SLAM map of the world would show under the artifacts: written by ``artmap demo`` /
 ``artmap simulate`` as ``occupancy.yaml`` + ``occupancy.pgm`` for ``artmap ui --map``.
 Only the world spec is needed (no ray casting). The mapped objects themselves are left out:
-they are what the artifacts map shows.
+they are what the artifacts map shows. Open obstacles (racks, tables) are occupied over their
+whole footprint, though the sensors see under and through them: the robot cannot drive
+there, which is what a navigation map of the site shows (``docs/simulator.md``).
 """
 
 from __future__ import annotations
