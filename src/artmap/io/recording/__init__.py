@@ -9,6 +9,8 @@ The message conversions (:mod:`~artmap.io.recording.messages`), the TF buffer
 nodes in :mod:`artmap.ros`. See ``docs/recordings.md``.
 """
 
+from typing import TYPE_CHECKING
+
 from artmap.io.recording.config import (
     FramesConfig,
     RecordingConfig,
@@ -18,7 +20,6 @@ from artmap.io.recording.config import (
     recording_config_from_dict,
 )
 from artmap.io.recording.errors import RecordingError, TfLookupError
-from artmap.io.recording.export import ExportTopics, write_recording
 from artmap.io.recording.mapping import MapResult, Progress, map_recording, resolve_topics
 from artmap.io.recording.readers import (
     RecordedMessage,
@@ -29,6 +30,24 @@ from artmap.io.recording.readers import (
     register_reader,
 )
 from artmap.io.recording.tf import TfBuffer
+
+if TYPE_CHECKING:
+    from artmap.io.recording.export import ExportTopics, write_recording
+
+#: imported when first used (the writer side is not needed to map a recording: start-up)
+_LAZY = {
+    "ExportTopics": "artmap.io.recording.export",
+    "write_recording": "artmap.io.recording.export",
+}
+
+
+def __getattr__(name: str) -> object:
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "ExportTopics",

@@ -138,7 +138,7 @@ class RosbagsReader:
         self.chunk_report = ChunkReport()
         try:
             self._reader = highlevel.AnyReader(
-                [self.path], default_typestore=typesys.get_typestore(store)
+                [self.path], default_typestore=_LazyTypestore(typesys, store)
             )
             damaged = (
                 tolerate_damaged_ros1_index(self._reader.readers[0]) if format == "ros1" else None
@@ -224,6 +224,25 @@ class RosbagsReader:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+class _LazyTypestore:
+    """The standard-message typestore, built only when a recording embeds no definitions.
+
+    ``rosbags.highlevel.AnyReader`` reads its default typestore's ``fielddefs`` only then
+    (a recording that carries its message definitions, as MCAP files and ROS 1 bags do,
+    never touches it); building the ROS 2 Humble store costs about 0.1 s of start-up.
+    """
+
+    def __init__(self, typesys: Any, store: Any) -> None:
+        self._typesys, self._store = typesys, store
+
+    def __bool__(self) -> bool:
+        return True
+
+    @property
+    def fielddefs(self) -> Any:
+        return self._typesys.get_typestore(self._store).fielddefs
 
 
 def _why(exc: BaseException) -> str:
