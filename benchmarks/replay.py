@@ -79,6 +79,8 @@ def replay(job: tuple[Path, dict[str, dict[str, Any]]]) -> tuple[str, dict[str, 
     from artmap.config import config_from_dict
     from artmap.eval.metrics import evaluate
     from artmap.mapper import Mapper
+    from artmap.sim.floorplan import world_occupancy
+    from artmap.sim.world_spec import load_world
 
     path, variants = job
     data = pickle.loads(path.read_bytes())
@@ -88,6 +90,9 @@ def replay(job: tuple[Path, dict[str, dict[str, Any]]]) -> tuple[str, dict[str, 
     mappers = {
         k: Mapper(config_from_dict(_deep(base, _variant(v)), k)) for k, v in variants.items()
     }
+    grid = world_occupancy(load_world(path.stem.split("-")[1]))
+    for m in mappers.values():
+        m.set_static_map(grid)  # the world's floor plan, as `artmap simulate` gives it
     for blob in data["frames"]:
         frame, dets = pickle.loads(zlib.decompress(blob))
         _complete(frame)

@@ -268,6 +268,34 @@ class GroundParams:
         _check_limits("ground", self)
 
 
+@dataclass(frozen=True)
+class StaticMapParams:
+    """Lidar returns on the occupancy map the robot is localized in are background
+    (:mod:`artmap.core.static_map`): they join the ground returns before the lidar centroid.
+
+    A return whose map-frame x-y lies on a cell of occupancy >= ``occupied_threshold`` [%]
+    (map_server's 0.65), or within ``margin`` [m] of one, is dropped from the masks' lidar
+    points; a mask keeping fewer than ``lidar.min_points`` points without them uses all its
+    points (the ground fallback), so an object that is itself in the map keeps its lidar
+    centroid. Applies only when a map is given (``artmap map`` reads the recording's
+    ``nav_msgs/OccupancyGrid`` or ``--occupancy-map``; the simulator its world's floor
+    plan). ``enabled: false`` is the paper's pipeline.
+    """
+
+    __pydantic_config__ = _STRICT
+
+    enabled: bool = True
+    margin: float = 0.15
+    occupied_threshold: int = 65
+
+    def __post_init__(self) -> None:
+        _non_negative("static_map", margin=self.margin)
+        if not 1 <= self.occupied_threshold <= 100:
+            raise ConfigError(
+                f"static_map.occupied_threshold: must be 1..100 [%], got {self.occupied_threshold}"
+            )
+
+
 #: (horizontal, vertical) angular steps [deg] of common scanners, for
 #: ``lidar.resolution_deg: NAME`` (datasheet values; non-uniform ring spacings are given as
 #: their mean over the vertical field of view, horizontal steps at 10 Hz / 1024 columns)
@@ -323,6 +351,8 @@ class LidarCentroidParams:
             cluster is used and counted (``MapperStats.lidar_filter_fallbacks``). A filter
             tuned for one scan density must not delete a dense object in another.
         ground: ground removal (:class:`GroundParams`).
+        static_map: returns on the known occupancy map are background
+            (:class:`StaticMapParams`).
         exclusive_masks: where detections' masks overlap, a lidar point belongs to the
             nearest one whose range cluster holds it; farther masks do not see it
             (:func:`artmap.core.estimation.exclusive_lidar_points`). Masks that never
@@ -358,6 +388,7 @@ class LidarCentroidParams:
         )
     )
     ground: GroundParams = field(default_factory=GroundParams)
+    static_map: StaticMapParams = field(default_factory=StaticMapParams)
     exclusive_masks: bool = True
     exclusive_duplicate_iou: float = 0.5
 

@@ -40,7 +40,9 @@ from artmap.core.geometry import (
     view_angle,
 )
 from artmap.core.manager import ArtifactsManager
+from artmap.core.occupancy import OccupancyMap
 from artmap.core.params import MapperParams
+from artmap.core.static_map import Background, NoStaticMap, StaticMap
 from artmap.core.types import Artifact, Detection, Frame, Observation, SensorSetup
 from artmap.core.uncertainty import camera_covariance, lidar_covariance, pose_covariance
 from artmap.errors import InputError
@@ -99,6 +101,7 @@ class ArtifactsMapper:
         self.stats = MapperStats()
         self._finalized: list[Artifact] | None = None
         self._warned_up = False
+        self._background: Background = NoStaticMap()
         #: per detection given to the last ``process`` call, in order, what became of it:
         #: "observation", "invalid" (mask shape, skipped), "low_score", "class_filtered",
         #: "truncated" (cut by the border), "inconsistent" (camera and lidar disagree) or
@@ -134,6 +137,7 @@ class ArtifactsMapper:
         up = self._up_in_camera(frame)
         level = level_rotation(up)  # the horizontal of this view (a tilted camera's too)
         projection = self._lidar_projection(frame, up)
+        projection = self._background.mark(projection, frame.T_map_camera)
         objects = projection.without_ground()
         T_map_base = (
             frame.T_map_base
@@ -341,6 +345,20 @@ class ArtifactsMapper:
             detection_index=detection_index,
             covariance=covariance,
         )
+
+    # ------------------------------------------------------------------ static map
+    def set_static_map(self, grid: OccupancyMap | None) -> None:
+        """Use ``grid`` (the occupancy map the robot is localized in, map frame) to drop the
+        lidar returns on its walls (``lidar.static_map``); None: no map (the default)."""
+        p = self.params.lidar.static_map
+        up = np.asarray(self.params.map_up, dtype=float)
+        if grid is None or not p.enabled:
+            self._background = NoStaticMap()
+        elif not np.allclose(up / np.linalg.norm(up), (0.0, 0.0, 1.0)):
+            log.warning("static map not used: it lies in the map's x-y plane, map_up is %s", up)
+            self._background = NoStaticMap()
+        else:
+            self._background = StaticMap.from_occupancy(grid, p.margin, p.occupied_threshold)
 
     # ------------------------------------------------------------------ class filter
     def set_classes(self, classes: Iterable[str] | None) -> None:

@@ -29,6 +29,7 @@ from artmap.core.types import Artifact, Detection, FloatArray, Frame, SensorSetu
 from artmap.eval.groundtruth import FAR_RANGE, GroundTruth, GroundTruthObject
 from artmap.run import Callback, RunState, SaveMap, Sink, SourceItem, run_frames
 from artmap.sim.detector import SimulatedDetector
+from artmap.sim.floorplan import world_occupancy
 from artmap.sim.profile import SensorProfile
 from artmap.sim.sensors import R_BODY_OPTICAL, Camera, Lidar, Scene, make_transform, rpy_matrix
 from artmap.sim.trajectory import RobotMotion, Trajectory
@@ -306,6 +307,9 @@ def simulate(
     }
     for name, cfg in (variants or {}).items():
         mappers[name] = Mapper(mapper_config(cfg, cfg.sensors))
+    grid = world_occupancy(inst.spec)  # the robot is localized in the world's floor plan
+    for m in mappers.values():
+        m.set_static_map(grid)
     uses_lidar = any(m.config.sensors is not SensorSetup.CAMERA for m in mappers.values())
     source = SimulatorSource(
         inst, profile, nthreads=nthreads, uses_lidar=uses_lidar, max_frames=max_frames

@@ -4,7 +4,8 @@
 # cross-class merge), the surface centroid left where it is, no camera/lidar
 # consistency test, fusion by the distance bands of Eq. 4-5 (no covariances), the
 # Euclidean association gate, the moving average of Eq. 7 and the RMS stability test,
-# every mask with all its lidar points (no occlusion step between overlapping masks).
+# every mask with all its lidar points (no occlusion step between overlapping masks, the
+# returns on the occupancy map's walls kept).
 # artmap's defaults differ there (artmap.core.params documents each); the rest is the
 # same. Use: --config <this file>.
 camera:
@@ -13,6 +14,8 @@ lidar:
   radius_axes: largest
   filter_max_removed: 1.0
   exclusive_masks: false
+  static_map:
+    enabled: false
   ground:
     enabled: false
 manager:
