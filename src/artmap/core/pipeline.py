@@ -65,6 +65,8 @@ class MapperStats:
     inconsistent: int = 0
     lidar_ground_fallbacks: int = 0
     lidar_filter_fallbacks: int = 0
+    #: lidar returns dropped as lying on the occupancy map (``lidar.static_map``)
+    lidar_static_returns: int = 0
     observations: int = 0
     skip_reasons: dict[str, int] = field(default_factory=dict)
 
@@ -137,7 +139,7 @@ class ArtifactsMapper:
         up = self._up_in_camera(frame)
         level = level_rotation(up)  # the horizontal of this view (a tilted camera's too)
         projection = self._lidar_projection(frame, up)
-        projection = self._background.mark(projection, frame.T_map_camera)
+        projection = self._on_static_map(projection, frame)
         objects = projection.without_ground()
         T_map_base = (
             frame.T_map_base
@@ -359,6 +361,14 @@ class ArtifactsMapper:
             self._background = NoStaticMap()
         else:
             self._background = StaticMap.from_occupancy(grid, p.margin, p.occupied_threshold)
+
+    def _on_static_map(self, projection: LidarProjection, frame: Frame) -> LidarProjection:
+        """The projection with its returns on the static map marked (and counted)."""
+        marked = self._background.mark(projection, frame.T_map_camera)
+        if marked is not projection and marked.ground is not None:
+            before = 0 if projection.ground is None else int(projection.ground.sum())
+            self.stats.lidar_static_returns += int(marked.ground.sum()) - before
+        return marked
 
     # ------------------------------------------------------------------ class filter
     def set_classes(self, classes: Iterable[str] | None) -> None:

@@ -182,3 +182,37 @@ def test_a_broken_map_costs_only_the_grid(
     assert rc == 0 and (out / "artifacts.yaml").is_file()
     assert not (out / "occupancy.yaml").exists()
     assert "occupancy map not written: OccupancyGrid: 5 cells for a 2 x 3 grid" in caplog.text
+
+
+def example_walls(frame_id: str = "map") -> OccupancyMap:
+    """The example room's four walls (12 x 8 m, 0.1 m thick) on a 0.05 m grid from (-1, -1)."""
+    cells = np.zeros((200, 280), dtype=np.int8)
+    x = -1.0 + 0.05 * (np.arange(280) + 0.5)
+    y = -1.0 + 0.05 * (np.arange(200) + 0.5)
+    cells[:, ((x > -0.1) & (x < 0.0)) | ((x > 12.0) & (x < 12.1))] = 100
+    cells[((y > -0.1) & (y < 0.0)) | ((y > 8.0) & (y < 8.1)), :] = 100
+    return OccupancyMap(cells, 0.05, (-1.0, -1.0, 0.0), frame_id)
+
+
+@pytest.mark.parametrize("frame_id", ["map", "odom"])
+def test_artmap_map_gives_the_mapper_the_recordings_map_for_the_lidar(
+    rendered: list, tmp_path: Path, frame_id: str, caplog: pytest.LogCaptureFixture
+) -> None:
+    from artmap.config import config_from_dict
+    from artmap.io.recording import write_recording
+    from artmap.io.recording.mapping import map_recording
+    from artmap.mapper import Mapper
+    from artmap.perception.instance_ids import InstanceIdSegmenter
+
+    bag = write_recording(tmp_path / "walls.bag", rendered[:4], occupancy=example_walls(frame_id))
+    mapper = Mapper(config_from_dict({"sensors": "lidar", "manager": {"stabilizer": "inline"}}))
+    with caplog.at_level("WARNING"):
+        map_recording(
+            bag, mapper=mapper, segmenter=InstanceIdSegmenter(), out_map=tmp_path / "m.yaml"
+        )
+    if frame_id == "map":
+        # the camera sees the walls behind the objects: their returns are dropped
+        assert mapper.stats.lidar_static_returns > 0
+    else:
+        assert mapper.stats.lidar_static_returns == 0
+        assert "static map not used: /map is in frame 'odom', the map frame is 'map'" in caplog.text

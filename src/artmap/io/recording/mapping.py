@@ -32,6 +32,7 @@ from artmap.io.recording.errors import RecordingError
 from artmap.io.recording.integrity import ChunkReport
 from artmap.io.recording.markers import artifact_markers, marker_values
 from artmap.io.recording.messages import header_stamp
+from artmap.io.recording.occupancy import find_map_topic, occupancy_from_recording
 from artmap.io.recording.readers import (
     CorruptRecordingError,
     RecordingReader,
@@ -293,12 +294,35 @@ def map_recording(
                 f"recording {path} has no sensor_msgs/CameraInfo topic; give the intrinsics "
                 f"in the recording config; it holds:\n{describe_topics(topics)}"
             )
+        _give_static_map(mapper, Path(path), topics, cfg.frames.map)
         return _run(
             reader, topics, resolved, cfg, mapper, segmenter, want_ids, out_map,
             Path(markers) if markers is not None else None, intrinsics, progress, max_frames, t0,
         )  # fmt: skip
     finally:
         reader.close()
+
+
+def _give_static_map(mapper: Any, path: Path, topics: dict[str, TopicInfo], map_frame: str) -> None:
+    """Hand the mapper the recording's occupancy map (``nav_msgs/OccupancyGrid`` on ``/map``)
+    for ``lidar.static_map``: the robot was localized in it, so lidar returns on its walls
+    are background. Read by a reader of its own before the run (a map is latched once,
+    usually at the start); a map that cannot be read or is in another frame is a warning."""
+    if find_map_topic(topics) is None or not hasattr(mapper, "set_static_map"):
+        return
+    try:
+        found = occupancy_from_recording(path)
+    except RecordingError as exc:
+        log.warning("static map not used: %s", exc)
+        return
+    if found is None:
+        return
+    topic, grid = found
+    if grid.frame_id != map_frame:
+        log.warning("static map not used: %s is in frame %r, the map frame is %r", topic,
+                    grid.frame_id, map_frame)  # fmt: skip
+        return
+    mapper.set_static_map(grid)
 
 
 class RecordingSource:
