@@ -137,35 +137,46 @@ class InstanceIdSegmenter:
             )
         if ids.size == 0:
             return []
-        if ids.dtype.kind == "i" and ids.min() < 0:  # negative ids are background too
-            ids = np.where(ids > 0, ids, 0)
-        counts = np.bincount(ids.ravel())
-        counts[0] = 0
+        flat = ids.ravel()
+        where = np.flatnonzero(flat > 0)  # negative ids are background too
+        values = flat[where]
+        counts = np.bincount(values)
         dets = []
         for inst in np.flatnonzero(counts >= max(self.min_pixels, 1)):
             cls = self.labels.get(int(inst))
             if cls is None or not self.class_filter.accepts(cls):
                 continue
-            mask = ids == inst
+            pixels = where[values == inst]
+            mask = np.zeros(ids.shape, dtype=bool)
+            mask.ravel()[pixels] = True  # the pixels of this id (ids == inst)
             if self.bleed_px > 0:
-                dilate_in_place(mask, self.bleed_px)
+                rows, cols = np.divmod(pixels, ids.shape[1])
+                box = (int(rows.min()), int(rows.max()), int(cols.min()), int(cols.max()))
+                dilate_in_place(mask, self.bleed_px, box)
             dets.append(Detection(cls, self.scores.get(int(inst), self.score), mask))
         return dets
 
 
-def dilate_in_place(mask: npt.NDArray[np.bool_], iterations: int) -> None:
+def dilate_in_place(
+    mask: npt.NDArray[np.bool_], iterations: int, box: tuple[int, int, int, int] | None = None
+) -> None:
     """Dilate an (H, W) bool mask by ``iterations`` 4-connected steps, in place.
 
     The same pixels as ``scipy.ndimage.binary_dilation`` with the cross structure and
     ``iterations`` (pixels within city-block distance ``iterations`` of the mask, inside
     the image), worked on the mask's bounding box grown by ``iterations`` only.
+    ``box``: the mask's ``(first row, last row, first column, last column)`` when known.
     """
-    rows = np.flatnonzero(mask.any(axis=1))
-    if len(rows) == 0 or iterations <= 0:
+    if box is None:
+        rows = np.flatnonzero(mask.any(axis=1))
+        if len(rows) == 0:
+            return
+        cols = np.flatnonzero(mask.any(axis=0))
+        box = (int(rows[0]), int(rows[-1]), int(cols[0]), int(cols[-1]))
+    if iterations <= 0:
         return
-    cols = np.flatnonzero(mask.any(axis=0))
-    r0, r1 = max(rows[0] - iterations, 0), min(rows[-1] + iterations + 1, mask.shape[0])
-    c0, c1 = max(cols[0] - iterations, 0), min(cols[-1] + iterations + 1, mask.shape[1])
+    r0, r1 = max(box[0] - iterations, 0), min(box[1] + iterations + 1, mask.shape[0])
+    c0, c1 = max(box[2] - iterations, 0), min(box[3] + iterations + 1, mask.shape[1])
     m = mask[r0:r1, c0:c1].copy()
     for _ in range(iterations):
         grown = m.copy()

@@ -42,12 +42,16 @@ class _Edge:
     stamps: list[int] = field(default_factory=list)
     translations: list[np.ndarray] = field(default_factory=list)
     quaternions: list[np.ndarray] = field(default_factory=list)
+    #: a static edge's transform (shared by every lookup: callers never modify it)
+    matrix: np.ndarray | None = None
 
     def add(self, stamp: int, T: np.ndarray) -> None:
         q = np.array(matrix_to_quaternion(T[:3, :3]))
         t = np.asarray(T[:3, 3], dtype=np.float64).copy()
         if self.static:
             self.stamps, self.translations, self.quaternions = [stamp], [t], [q]
+            self.matrix = _matrix(t, q)  # built once: static edges are looked up every frame
+            self.matrix.setflags(write=False)
             return
         i = bisect.bisect_left(self.stamps, stamp)
         if i < len(self.stamps) and self.stamps[i] == stamp:
@@ -58,6 +62,8 @@ class _Edge:
         self.quaternions.insert(i, q)
 
     def at(self, stamp: int, max_extrapolation_ns: int, child: str) -> np.ndarray:
+        if self.matrix is not None:
+            return self.matrix
         if self.static or len(self.stamps) == 1:
             if not self.static and abs(stamp - self.stamps[0]) > max_extrapolation_ns:
                 raise TfLookupError(
