@@ -185,6 +185,11 @@ class LiveConfig(_Model):
     lidar_topic: str = Field("", description="sensor_msgs/PointCloud2 ('': camera only)")
     ids_topic: str = Field("", description="instance-id image (segmenter instance-ids)")
     labels_topic: str = Field("", description="std_msgs/String JSON labels of the ids")
+    map_topic: str = Field(
+        "/map",
+        description="nav_msgs/OccupancyGrid the robot is localized in, for lidar.static_map "
+        "('': none)",
+    )
     pose_covariance_topic: str = Field(
         "", description="the robot pose's covariance per frame ('': frames carry none)"
     )

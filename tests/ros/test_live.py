@@ -110,3 +110,28 @@ def test_live_frames_carry_the_pose_covariance_received(tmp_path: Path) -> None:
     tol = int(params.pose_covariance_tolerance_s * 1e9)
     near = abs(rendered[1].frame.stamp - rendered[0].frame.stamp) <= tol
     assert (frames[1].pose_covariance is not None) == near
+
+
+@pytest.mark.parametrize("frame_id", ["map", "odom"])
+def test_the_map_topic_gives_the_mapper_its_static_map(
+    tmp_path: Path, frame_id: str, caplog: pytest.LogCaptureFixture
+) -> None:
+    from artmap.core.occupancy import OccupancyMap
+    from artmap.io.recording.occupancy import OCCUPANCY_GRID, grid_message_values
+    from artmap.io.recording.writer import MessageBuilder
+    from tests.io.recording.test_occupancy import example_walls, ros1_types
+
+    grid = example_walls()
+    grid = OccupancyMap(grid.cells, grid.resolution, grid.origin, frame_id)
+    msg = MessageBuilder(ros1_types()).build(OCCUPANCY_GRID, grid_message_values(grid, 0))
+    params = NodeParams(segmenter="instance-ids", output=str(tmp_path / "a.yaml"), sensors="lidar")
+    live = LiveMapper(params, segmenter=InstanceIdSegmenter())
+    with caplog.at_level("WARNING"):
+        live.set_occupancy_grid(msg)
+    feed_live(live, render(4))
+    live.shutdown()
+    if frame_id == "map":
+        assert live.mapper.stats.lidar_static_returns > 0  # the room's walls behind the objects
+    else:
+        assert live.mapper.stats.lidar_static_returns == 0
+        assert "the grid is in frame 'odom', the map frame is 'map'" in caplog.text

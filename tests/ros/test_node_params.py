@@ -31,7 +31,8 @@ def test_every_old_rosparam_name_is_read() -> None:
         "providers", "config", "sensors", "output", "checkpoint_every_s",
         "checkpoint_every_frames", "markers_rate_hz", "depth_scale", "motion_compensation",
     }  # fmt: skip
-    assert set(NodeParams.names()) == old
+    new = {"map_topic"}  # issue 12: the occupancy grid of lidar.static_map
+    assert set(NodeParams.names()) == old | new
 
 
 def test_rosparams_override_the_config_file(tmp_path: Path) -> None:

@@ -19,6 +19,7 @@ from typing import Any
 from artmap.config import ArtmapConfig, LiveConfig, RecordingConfig, load_config, with_overrides
 from artmap.core.class_filter import ClassFilter
 from artmap.core.types import Artifact
+from artmap.errors import ArtmapError
 from artmap.io.recording.assemble import FrameBuilder, FrameParts, PoseCovariances, SkipFrame
 from artmap.io.recording.markers import MarkerSpec, artifact_markers
 from artmap.io.recording.tf import TfBuffer
@@ -192,6 +193,23 @@ class LiveMapper:
     def add_pose_covariance(self, msg: Any) -> None:
         """A PoseWithCovarianceStamped or Odometry message (``pose_covariance_topic``)."""
         self.poses.add(msg)
+
+    def set_occupancy_grid(self, msg: Any) -> None:
+        """A ``nav_msgs/OccupancyGrid`` (``map_topic``): the mapper's static map from now on
+        (``lidar.static_map``); a bad grid or one in another frame is logged and ignored."""
+        from artmap.io.recording.occupancy import grid_from_message
+
+        try:
+            grid = grid_from_message(msg)
+        except ArtmapError as exc:
+            log.warning("static map not used: %s", exc)
+            return
+        if grid.frame_id != self.recording.frames.map:
+            log.warning("static map not used: the grid is in frame %r, the map frame is %r",
+                        grid.frame_id, self.recording.frames.map)  # fmt: skip
+            return
+        self.mapper.set_static_map(grid)
+        log.info("static map: %d x %d cells at %g m", grid.width, grid.height, grid.resolution)
 
     def set_labels(self, text: str) -> None:
         if self.wants_ids:

@@ -81,6 +81,10 @@ def _subscribe(rospy: Any, params: NodeParams, live: EditableLiveMapper) -> str:
     rospy.Subscriber(params.camera_info_topic, CameraInfo, live.set_camera_info, queue_size=1)
     if params.labels_topic:
         rospy.Subscriber(params.labels_topic, String, lambda m: live.set_labels(m.data))
+    if params.map_topic:
+        from nav_msgs.msg import OccupancyGrid
+
+        rospy.Subscriber(params.map_topic, OccupancyGrid, live.set_occupancy_grid, queue_size=1)
     if params.pose_covariance_topic:
         rospy.Subscriber(params.pose_covariance_topic, _pose_covariance_type(params),
                          live.add_pose_covariance, queue_size=50)  # fmt: skip
