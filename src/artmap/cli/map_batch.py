@@ -1,4 +1,5 @@
-"""``artmap map`` of several recordings: one task per recording, each into its own folder.
+"""``artmap map`` of several recordings: one task per recording, each into its own folder;
+and the steps a mapping of one recording shares with it (the occupancy grid, ``run.json``).
 
 The recordings come as a list, a folder of recordings, or a glob (:func:`expand_recordings`);
 recording ``NAME`` is mapped into ``OUT/NAME/`` exactly as ``artmap map NAME --out
@@ -24,6 +25,52 @@ log = logging.getLogger(__name__)
 
 #: file names a folder of recordings is searched for (a ROS 2 bag: a folder with metadata.yaml)
 RECORDING_SUFFIXES = (".bag", ".mcap", ".db3")
+
+
+def write_occupancy(recording: Path, out: Path, map_frame: str) -> tuple[str, Path] | None:
+    """The recording's latest /map grid as ``out/occupancy.yaml`` + ``.pgm``; (topic, yaml)."""
+    import logging
+
+    from artmap.io.occupancy_map import save_occupancy
+    from artmap.io.recording import RecordingError
+    from artmap.io.recording.occupancy import occupancy_from_recording
+
+    log = logging.getLogger("artmap.map")
+    try:
+        found = occupancy_from_recording(recording)
+    except RecordingError as exc:  # the map is written already: a bad /map only costs the grid
+        log.warning("occupancy map not written: %s", exc)
+        return None
+    if found is None:
+        return None
+    topic, grid = found
+    if grid.frame_id != map_frame:
+        log.warning(
+            "%s is in frame %r, the artifacts in %r: the UI draws them over each other as if "
+            "the frames were the same", topic, grid.frame_id, map_frame,
+        )  # fmt: skip
+    return topic, save_occupancy(grid, out / "occupancy.yaml")
+
+
+def run_info(
+    recording: Path, rec_cfg: Any, result: Any, occupancy: tuple[str, Path] | None
+) -> dict[str, Any]:
+    """``run.json``'s record of a mapping (without the wall time)."""
+    p = result.progress
+    return {
+        "command": "map",
+        "recording": str(recording),
+        "topics": result.topics.model_dump(),
+        "recording_config": rec_cfg.model_dump(),
+        "images": p.images,
+        "processed": p.processed,
+        "skipped": p.skipped,
+        "notes": p.notes,
+        "stats": result.stats,
+        "corrupt_chunks": dict(vars(result.chunk_report)) if result.chunk_report else None,
+        "checkpoint_failures": result.checkpoint_failures,
+        "occupancy_map": None if occupancy is None else str(occupancy[1]),
+    }
 
 
 def _is_bag_folder(p: Path) -> bool:
@@ -100,7 +147,6 @@ class MapJob:
 
 def map_one(job: MapJob) -> dict[str, Any]:
     """Map one recording into ``job.out`` (runs in a worker); returns its run.json."""
-    from artmap.cli.map_commands import _run_info, _write_occupancy
     from artmap.cli.segment import make_segmenter
     from artmap.io.output import writable_folder, write_run_files
     from artmap.io.recording import map_recording
@@ -118,8 +164,8 @@ def map_one(job: MapJob) -> dict[str, Any]:
         markers=job.out / "markers.mcap" if job.markers else None,
         max_frames=job.max_frames,
     )
-    occupancy = _write_occupancy(job.recording, job.out, rec_cfg.frames.map)
-    info = {**_run_info(job.recording, rec_cfg, result, occupancy),
+    occupancy = write_occupancy(job.recording, job.out, rec_cfg.frames.map)
+    info = {**run_info(job.recording, rec_cfg, result, occupancy),
             "artifacts": len(result.artifacts), "wall_s": time.perf_counter() - t0}  # fmt: skip
     write_run_files(job.out, cfg, info)  # run.json last: the job's mark of a finished map
     return info

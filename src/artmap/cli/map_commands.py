@@ -18,6 +18,9 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from artmap.cli.map_batch import MapJob, expand_recordings, map_many, output_folders
+from artmap.cli.map_batch import run_info as _run_info
+from artmap.cli.map_batch import write_occupancy as _write_occupancy
 from artmap.cli.parallel_options import (
     CpusPerTaskOpt,
     MemoryPerTaskOpt,
@@ -101,31 +104,6 @@ ListTopicsOpt = Annotated[
 ]
 
 
-def _write_occupancy(recording: Path, out: Path, map_frame: str) -> tuple[str, Path] | None:
-    """The recording's latest /map grid as ``out/occupancy.yaml`` + ``.pgm``; (topic, yaml)."""
-    import logging
-
-    from artmap.io.occupancy_map import save_occupancy
-    from artmap.io.recording import RecordingError
-    from artmap.io.recording.occupancy import occupancy_from_recording
-
-    log = logging.getLogger("artmap.map")
-    try:
-        found = occupancy_from_recording(recording)
-    except RecordingError as exc:  # the map is written already: a bad /map only costs the grid
-        log.warning("occupancy map not written: %s", exc)
-        return None
-    if found is None:
-        return None
-    topic, grid = found
-    if grid.frame_id != map_frame:
-        log.warning(
-            "%s is in frame %r, the artifacts in %r: the UI draws them over each other as if "
-            "the frames were the same", topic, grid.frame_id, map_frame,
-        )  # fmt: skip
-    return topic, save_occupancy(grid, out / "occupancy.yaml")
-
-
 def register(app: typer.Typer, console_: Console | None = None) -> None:
     """Add ``artmap map`` to ``app``; it prints on ``console_`` (default: its own console)."""
     print_on(__name__, console_)
@@ -173,7 +151,6 @@ def map_command(
     Several recordings (a list, a folder, a glob): one task per recording, in --workers
     processes or on Ray (--ray), each into OUT/<name>/; a rerun skips those mapped already.
     """
-    from artmap.cli.map_batch import expand_recordings
     from artmap.cli.options import load_cli_config as _load
     from artmap.cli.options import with_recording_options
     from artmap.io.output import writable_folder, write_run_files
@@ -228,8 +205,6 @@ def _map_batch(
 ) -> None:
     """Several recordings, one task each, into ``out/<name>/``, with a progress bar over
     the job; a table of what each gave."""
-    from artmap.cli.map_batch import MapJob, map_many, output_folders
-
     jobs = [MapJob(r, o, cfg, seg_args, markers, max_frames)
             for r, o in zip(found, output_folders(found, out), strict=True)]  # fmt: skip
     with Progress(
@@ -320,27 +295,6 @@ def _map(
             recording, mapper=mapper, segmenter=seg, recording=rec_cfg, out_map=map_path,
             markers=markers_path, progress=on_progress, max_frames=max_frames,
         )  # fmt: skip
-
-
-def _run_info(
-    recording: Path, rec_cfg: Any, result: Any, occupancy: tuple[str, Path] | None
-) -> dict[str, Any]:
-    """``run.json``'s record of a mapping (without the wall time)."""
-    p = result.progress
-    return {
-        "command": "map",
-        "recording": str(recording),
-        "topics": result.topics.model_dump(),
-        "recording_config": rec_cfg.model_dump(),
-        "images": p.images,
-        "processed": p.processed,
-        "skipped": p.skipped,
-        "notes": p.notes,
-        "stats": result.stats,
-        "corrupt_chunks": dict(vars(result.chunk_report)) if result.chunk_report else None,
-        "checkpoint_failures": result.checkpoint_failures,
-        "occupancy_map": None if occupancy is None else str(occupancy[1]),
-    }
 
 
 def _print_result(result: Any, map_path: Path, markers_path: Path | None) -> None:
