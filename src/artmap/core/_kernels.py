@@ -1085,10 +1085,10 @@ def median_range(points: np.ndarray) -> float:
     for i in range(n):
         x, y, z = points[i, 0], points[i, 1], points[i, 2]
         r[i] = np.sqrt(x * x + y * y + z * z)
-    r.sort()
+    r = np.partition(r, n // 2)  # a selection, not a sort: the same order statistics
     if n % 2:
         return r[n // 2]
-    return (r[n // 2 - 1] + r[n // 2]) / 2.0
+    return (r[: n // 2].max() + r[n // 2]) / 2.0
 
 
 @njit(cache=True, nogil=True)
