@@ -2,8 +2,9 @@
 
 ``rosbags`` checks an MCAP chunk's CRC only while it reads the chunk, and then
 stops the whole read; a ROS 1 bag has no checksums at all, and random bytes in
-a message's payload decode to garbage images. Before mapping, each chunk is
-read once here:
+a message's payload decode to garbage images. Each chunk is checked once
+(ROS 1 before mapping; MCAP at its header before mapping and at its payload while
+it is read, see :mod:`artmap.io.recording.mcap_chunks`):
 
 - MCAP: the chunk record must match its index entry (offset, length, times,
   sizes, compression), decompress to its declared size, match its
