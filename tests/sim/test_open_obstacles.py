@@ -141,3 +141,14 @@ def test_lidar_rings_under_a_table_top_reach_the_wall_behind(tiny_world_data: di
         ring = ahead[np.abs(elev - e) < 0.5]
         assert len(ring) >= 2, e
         assert ring[:, 0] + 3.0 == pytest.approx(y_hit, abs=0.01), e
+
+
+def test_the_ground_truth_names_open_obstacles(tiny_world_data: dict) -> None:
+    from artmap.sim.run import SimulatorSource
+
+    inst = instantiate(world_from_dict(_world(tiny_world_data), "t.yaml"), 0)
+    src = SimulatorSource(inst, profile_from_dict(small_profile("ideal")), max_frames=1,
+                          nthreads=1)  # fmt: skip
+    rack, table = src.ground_truth().obstacles
+    assert rack["kind"] == "rack" and rack["levels"] == [0.4, 1.0, 1.6]
+    assert table["kind"] == "table" and table["levels"] == [0.75]
