@@ -16,7 +16,7 @@ mean (docs/uncertainty.md): both are timed.
 
 The map is built once per size and gate through ``ArtifactsManager.update`` itself (not
 timed; about 100 s for 1M artifacts on one core); each timed variant runs in a fresh
-process that builds its own map. Printed beside the
+process that builds its own map (at 1M artifacts both variants share one build). Printed beside the
 figures: the build time and the memory of the map, RSS growth over the build divided by
 the number of artifacts (bytes per artifact, the truth list excluded).
 
@@ -122,12 +122,17 @@ def timed(
 
 
 def bench(
-    n_map: int, n_obs: int, rounds: int, batch: int, seed: int = 0, covariance: bool = False
+    n_map: int,
+    n_obs: int,
+    rounds: int,
+    batches: list[int],
+    seed: int = 0,
+    covariance: bool = False,
 ) -> dict:
     """Build a map of ``n_map`` artifacts (``covariance``: every observation with a 0.1 m
-    sigma covariance; not timed), then time rounds in batches of ``batch`` on it. Run in a
-    fresh process (:func:`bench_in_subprocess`), the RSS growth over the build is the map's
-    memory."""
+    sigma covariance; not timed), then time rounds in batches of each of ``batches`` on it,
+    one after the other. Run in a fresh process (:func:`bench_in_subprocess`), the RSS growth
+    over the build is the map's memory."""
     _COVARIANCE[0] = np.diag([0.01, 0.01, 0.01]) if covariance else None
     rng = np.random.default_rng(seed)
     pos = rng.random((n_map, 3)) * EXTENT  # the truth, drawn before the map's memory is read
@@ -142,20 +147,39 @@ def bench(
         "build_s": time.process_time() - c0,
         "bytes_per_artifact": (rss_bytes() - rss0) / len(m),
     }
-    wall, cpu, stats = timed(m, truth, n_obs, rounds, batch, seed)
-    return {**built, "wall": wall, "cpu": cpu, **stats}
+    out: dict = {"batches": []}
+    for batch in batches:
+        wall, cpu, stats = timed(m, truth, n_obs, rounds, batch, seed)
+        out["batches"].append({**built, "wall": wall, "cpu": cpu, **stats})
+    return out
 
 
 def bench_in_subprocess(
-    n_map: int, n_obs: int, rounds: int, batch: int, covariance: bool, cpu: int | None
-) -> dict:
+    n_map: int, n_obs: int, rounds: int, batches: list[int], covariance: bool, cpu: int | None
+) -> list[dict]:
     """:func:`bench` in a fresh interpreter (a clean heap for the memory figure)."""
     import subprocess
 
-    spec = json.dumps([n_map, n_obs, rounds, batch, covariance])
-    cmd = [sys.executable, __file__, "--one", spec] + ([] if cpu is None else ["--cpu", str(cpu)])
+    spec = json.dumps([n_map, n_obs, rounds, batches, covariance])
+    cmd = [sys.executable, __file__, "--one", spec, "--side", repr(float(EXTENT[0]))]
+    cmd += [] if cpu is None else ["--cpu", str(cpu)]
     res = subprocess.run(cmd, capture_output=True, text=True, check=True)
-    return json.loads(res.stdout.strip().splitlines()[-1])
+    return json.loads(res.stdout.strip().splitlines()[-1])["batches"]  # type: ignore[no-any-return]
+
+
+def measure(
+    n_map: int, n_obs: int, rounds: int, covariance: bool, cpu: int | None
+) -> tuple[dict, dict]:
+    """(batches of 5, one call per round): each on a freshly built map, except at 1M
+    artifacts and more, where both run on one build, one after the other (a build takes
+    minutes; the first variant's ~14k new artifacts are 1.4 % of the map)."""
+    if n_map >= 1_000_000:
+        r5, rn = bench_in_subprocess(n_map, n_obs, rounds, [5, n_obs], covariance, cpu)
+        return r5, rn
+    return (
+        bench_in_subprocess(n_map, n_obs, rounds, [5], covariance, cpu)[0],
+        bench_in_subprocess(n_map, n_obs, rounds, [n_obs], covariance, cpu)[0],
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -165,14 +189,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--sizes", default="1000,100000,1000000", help="artifacts in the map, comma-separated"
     )
+    ap.add_argument(
+        "--side", type=float, default=1000.0, help="side of the square map area [m] (1000)"
+    )
     ap.add_argument("--one", help=argparse.SUPPRESS)  # internal: one bench() call, JSON out
     args = ap.parse_args(argv)
     if hasattr(os, "sched_setaffinity"):
         cpu = args.cpu if args.cpu is not None else min(os.sched_getaffinity(0))
         os.sched_setaffinity(0, {cpu})
+    EXTENT[:2] = args.side
     if args.one:
-        n_map, n_obs, rounds, batch, cov = json.loads(args.one)
-        print(json.dumps(bench(n_map, n_obs, rounds, batch, covariance=cov)))
+        n_map, n_obs, rounds, batches, cov = json.loads(args.one)
+        print(json.dumps(bench(n_map, n_obs, rounds, batches, covariance=cov)))
         return 0
     from rich import box
     from rich.console import Console
@@ -192,9 +220,7 @@ def main(argv: list[str] | None = None) -> int:
         table.add_column(col, justify="right")
     for cov, gate in ((False, "radius"), (True, "mahalanobis")):
         for n_map in sizes:
-            r5, rn = (
-                bench_in_subprocess(n_map, n_obs, rounds, b, cov, args.cpu) for b in (5, n_obs)
-            )
+            r5, rn = measure(n_map, n_obs, rounds, cov, args.cpu)
             table.add_row(
                 gate, f"{n_map:,}", f"{r5['wall']:.2f}", f"{r5['cpu']:.2f}", f"{rn['wall']:.2f}",
                 f"{rn['cpu']:.2f}", f"{r5['artifacts']:,} ({r5['stable']:,} stable)",
@@ -204,7 +230,8 @@ def main(argv: list[str] | None = None) -> int:
     console.print(table)
     console.print(
         f"{n_obs:,} prebuilt observations per round, 80% within ~3 cm of an artifact of their "
-        "class, 20% anywhere; 8 classes, radii 0.3-0.8 m, map 1000 x 1000 x 2 m. 'wall': "
+        "class, 20% anywhere; 8 classes, radii 0.3-0.8 m, map "
+        f"{EXTENT[0]:g} x {EXTENT[1]:g} x 2 m. 'wall': "
         "perf_counter, 'CPU': thread_time (not inflated by other processes sharing the core). "
         "'bytes / artifact': RSS growth over the build / artifacts; 'build': CPU s, not timed."
     )
