@@ -233,7 +233,8 @@ class IdentityConfig(_Model):
     occupancy_map: str = Field(
         "",
         description="a map_server YAML (+ its image) of the environment: their SHA-256 "
-        "goes into the map's environment id ('': none)",
+        "goes into the map's environment id, and its walls are the lidar's static map "
+        "(lidar.static_map; over a recording's /map) ('': none)",
     )
 
     @field_validator("robot", "session", "environment")

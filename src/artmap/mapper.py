@@ -37,6 +37,10 @@ class Mapper(ArtifactsMapper):
         self.config = config or ArtmapConfig()
         self.frame_id = frame_id
         super().__init__(self.config.to_params())
+        if self.config.identity.occupancy_map:  # the map the robot is localized in
+            from artmap.io.occupancy_map import read_occupancy
+
+            self.set_static_map(read_occupancy(self.config.identity.occupancy_map))
         self._last_checkpoint = time.monotonic()
         self._checkpoint_frames = 0  # frames seen at the last checkpoint (or attempt)
         self._save_s = 0.0  # how long the last checkpoint took

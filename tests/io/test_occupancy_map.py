@@ -88,3 +88,47 @@ def test_bad_resolution_is_an_error() -> None:
 
     with pytest.raises(SimulationError, match="resolution"):
         world_occupancy(world_from_dict(SMALL), resolution=0.0)
+
+
+def test_read_occupancy_gives_back_the_grid_written(tmp_path: Path) -> None:
+    from artmap.core.occupancy import OccupancyMap
+    from artmap.io.occupancy_map import read_occupancy
+
+    # 3 rows (row 0 lowest y): occupied, free, unknown; and one 50 % cell, which the trinary
+    # image writes as unknown (205): p = 50/255 = 0.196 is neither > 0.65 nor < 0.196
+    cells = np.array([[100, 100, 0], [0, 0, 50], [-1, -1, 0]], dtype=np.int8)
+    grid = OccupancyMap(cells, 0.05, (-1.5, 2.0, 0.25))
+    back = read_occupancy(save_occupancy(grid, tmp_path / "m.yaml"))
+    assert back.cells.tolist() == [[100, 100, 0], [0, 0, -1], [-1, -1, 0]]
+    assert back.resolution == 0.05 and back.origin == pytest.approx((-1.5, 2.0, 0.25))
+
+
+def test_read_occupancy_names_the_problem(tmp_path: Path) -> None:
+    from artmap.errors import MapFormatError
+    from artmap.io.occupancy_map import read_occupancy
+
+    (tmp_path / "a.yaml").write_text("image: missing.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n")
+    with pytest.raises(MapFormatError, match=r"a.yaml: cannot read image .*missing.pgm"):
+        read_occupancy(tmp_path / "a.yaml")
+    (tmp_path / "b.yaml").write_text("image: b.pgm\nresolution: 0.05\n")
+    with pytest.raises(MapFormatError, match="bad map_server geometry"):
+        read_occupancy(tmp_path / "b.yaml")
+
+
+def test_the_config_s_occupancy_map_is_the_mappers_static_map(tmp_path: Path) -> None:
+    from artmap.config import config_from_dict
+    from artmap.mapper import Mapper
+    from artmap.sim.synthetic import example_path, example_scene
+    from tests.io.recording.test_occupancy import example_walls
+
+    path = save_occupancy(example_walls(), tmp_path / "room.yaml")
+    scene = example_scene(seed=0)
+    counts = []
+    for occupancy_map in ("", str(path)):
+        m = Mapper(config_from_dict({"sensors": "lidar", "manager": {"stabilizer": "inline"},
+                                     "identity": {"occupancy_map": occupancy_map}}))  # fmt: skip
+        for i, T in enumerate(example_path(4)):
+            r = scene.render(T, stamp=10**18 + i * 100_000_000)
+            m.process(r.frame, r.detections)
+        counts.append(m.stats.lidar_static_returns)
+    assert counts[0] == 0 and counts[1] > 0  # the room's walls seen behind the objects

@@ -3,7 +3,8 @@
 The same files ``map_saver`` writes (binary PGM, trinary: free 254, occupied 0, unknown
 205; YAML with ``image``, ``resolution``, ``origin``, ``negate``, ``occupied_thresh``,
 ``free_thresh``), so ``map_server``, Nav2 and ``artmap ui --map`` read them. Reading is
-:func:`artmap.ui.occupancy.load_occupancy`.
+:func:`read_occupancy` (the grid, for the mapper's static map) and
+:func:`artmap.ui.occupancy.load_occupancy` (a picture for the browser).
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from artmap.core.occupancy import FREE_THRESH, OCCUPIED_THRESH, OccupancyMap
+from artmap.errors import ArtmapError
 from artmap.io.atomic import atomic_write_bytes, atomic_write_text
 
 
@@ -108,3 +110,51 @@ def occupancy_sha256(path: str | Path) -> str:
     except (KeyError, TypeError, ValueError) as exc:
         raise MapFormatError(f"{p}: bad map_server geometry ({exc!r})") from None
     return _sha256(meta, pixels)
+
+
+def read_occupancy(path: str | Path) -> OccupancyMap:
+    """A map_server map (YAML + PGM/PNG image) as an :class:`OccupancyMap` in frame ``map``.
+
+    map_server's reading (trinary mode): a pixel's occupancy is ``p = (255 - v) / 255``
+    (``v / 255`` with ``negate: 1``); ``p > occupied_thresh`` is occupied (100), ``p <
+    free_thresh`` free (0), the rest unknown (-1). The image's top row is the highest y.
+
+    Raises:
+        MapFormatError: the YAML or its image cannot be read or is not a map (one line
+            naming the file and the problem).
+    """
+    import numpy as np
+
+    from artmap.errors import MapFormatError, require
+    from artmap.io.yamlfile import read_yaml_file
+
+    p = Path(path).expanduser()
+    data = read_yaml_file(p, MapFormatError, "occupancy map")
+    image = data.get("image") if isinstance(data, dict) else None
+    if not isinstance(image, str) or not image:
+        raise MapFormatError(f"{p}: not a map_server YAML (no 'image')")
+    if data.get("mode", "trinary") != "trinary":
+        raise MapFormatError(f"{p}: mode {data.get('mode')!r}: only trinary maps are read")
+    try:
+        res = float(data["resolution"])
+        ox, oy, oyaw = (float(v) for v in data["origin"])
+        occ = float(data.get("occupied_thresh", OCCUPIED_THRESH))
+        free = float(data.get("free_thresh", FREE_THRESH))
+        negate = bool(data.get("negate", 0))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise MapFormatError(f"{p}: bad map_server geometry ({exc!r})") from None
+    image_path = Path(image) if Path(image).is_absolute() else p.parent / image
+    Image = require("PIL.Image", "bags")
+    try:
+        with Image.open(image_path) as im:  # type: ignore[attr-defined]
+            gray = np.asarray(im.convert("L"), dtype=np.float64)
+    except OSError as exc:
+        raise MapFormatError(f"{p}: cannot read image {image_path}: {exc}") from None
+    occupancy = gray / 255.0 if negate else (255.0 - gray) / 255.0
+    cells = np.full(gray.shape, -1, dtype=np.int8)
+    cells[occupancy > occ] = 100
+    cells[occupancy < free] = 0
+    try:
+        return OccupancyMap(cells[::-1].copy(), res, (ox, oy, oyaw))
+    except ArtmapError as exc:
+        raise MapFormatError(f"{p}: {exc}") from None

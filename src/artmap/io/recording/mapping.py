@@ -307,9 +307,13 @@ def _give_static_map(mapper: Any, path: Path, topics: dict[str, TopicInfo], map_
     """Hand the mapper the recording's occupancy map (``nav_msgs/OccupancyGrid`` on ``/map``)
     for ``lidar.static_map``: the robot was localized in it, so lidar returns on its walls
     are background. Read by a reader of its own before the run (a map is latched once,
-    usually at the start); a map that cannot be read or is in another frame is a warning."""
+    usually at the start); a map that cannot be read or is in another frame is a warning.
+    ``identity.occupancy_map`` in the config takes precedence (the Mapper read it)."""
     if find_map_topic(topics) is None or not hasattr(mapper, "set_static_map"):
         return
+    identity = getattr(getattr(mapper, "config", None), "identity", None)
+    if identity is not None and identity.occupancy_map:
+        return  # the config names the map (identity.occupancy_map): the Mapper read that one
     try:
         found = occupancy_from_recording(path)
     except RecordingError as exc:
