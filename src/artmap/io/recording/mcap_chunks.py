@@ -93,6 +93,8 @@ def decode_chunk(
         counts, messages = mcap_chunk_records(raw, wanted, start, stop)
     except _Damaged as exc:
         return DecodedChunk([], str(exc))
+    except MemoryError:
+        raise  # not the chunk's fault: the read stops with the error
     except Exception as exc:  # a decompressor's own error, an I/O error
         return DecodedChunk(
             [], f"chunk at offset {chunk.chunk_start_offset} does not decompress: {exc}"
