@@ -22,10 +22,8 @@ RayOpt = Annotated[
     typer.Option(
         "--ray",
         metavar="[ADDRESS]",
-        is_flag=False,
-        flag_value=LOCAL_RAY,
         help="Run the tasks on Ray (pip install 'artmap[ray]'): --ray alone starts a Ray on "
-        "this machine for the job; --ray ADDRESS joins a running cluster (auto, host:6379, "
+        "this machine for the job (so does --ray local); --ray ADDRESS joins a running cluster (auto, host:6379, "
         "ray://host:10001; artmap installed on every node, --out on storage they all write).",
     ),
 ]
