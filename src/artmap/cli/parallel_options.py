@@ -23,8 +23,9 @@ RayOpt = Annotated[
         "--ray",
         metavar="[ADDRESS]",
         help="Run the tasks on Ray (pip install 'artmap[ray]'): --ray alone starts a Ray on "
-        "this machine for the job (so does --ray local); --ray ADDRESS joins a running cluster (auto, host:6379, "
-        "ray://host:10001; artmap installed on every node, --out on storage they all write).",
+        "this machine for the job (so does --ray local); --ray ADDRESS joins a running "
+        "cluster (auto, host:6379, ray://host:10001; artmap installed on every node, --out "
+        "on storage they all write).",
     ),
 ]
 CpusPerTaskOpt = Annotated[
