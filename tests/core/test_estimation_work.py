@@ -114,3 +114,14 @@ def test_more_voxels_than_the_buffers_hold(voxel: float, spread: float) -> None:
     # the table is left all -1: the next call is right too
     depth2, mask2 = bleeding_scene(2)
     check(mask2, depth2, paper_params(0.03, 8))
+
+
+def test_mask_count_and_span() -> None:
+    """count_set: the nonzero bytes (any value) and a word-aligned span holding them."""
+    mask = np.zeros(100, np.uint8)  # 12 whole words, then 4 bytes past them
+    mask[[13, 40, 41, 99]] = [1, 255, 7, 2]
+    n, lo, hi = estimation._kernels.count_set(*estimation._flat_mask(mask))
+    assert (n, lo, hi) == (4, 8, 100)  # words 1..5, and the byte past the last word
+    mask[99] = 0
+    assert estimation._kernels.count_set(*estimation._flat_mask(mask)) == (3, 8, 48)
+    assert estimation._kernels.count_set(*estimation._flat_mask(np.zeros(64, bool))) == (0, 0, 0)
