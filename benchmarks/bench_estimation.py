@@ -30,7 +30,9 @@ pass reading each mask with its depths and the scan) shows how close it is. Fram
 are interleaved (artmap, artmap default, floor, Open3D) and CPU-time medians reported.
 
 Run: ``python benchmarks/bench_estimation.py`` (``--quick`` for a smoke run,
-``--skip-no-bleed`` / ``--skip-bleed`` for one table).
+``--skip-no-bleed`` / ``--skip-bleed`` for one table; ``--against SRC``: this artmap
+against another tree's, given its ``src/`` folder, frames interleaved in one process;
+``--stages``: the camera kernel's stages on the 5 x 10 % bleeding workload).
 """
 
 from __future__ import annotations
@@ -311,11 +313,15 @@ def make_bleed_scene(
     return BleedScene(depth.reshape(height, width), masks, pts, T, (fx, fx, cx, cy, width, height))
 
 
-def equal_params():
-    """artmap parameters equal to the Open3D way's: the issue's filters, no cluster step."""
+def equal_params(pkg: str = "artmap"):
+    """artmap parameters equal to the Open3D way's: the issue's filters, no cluster step
+    (``pkg``: the package whose parameter classes to use, see :func:`load_renamed`)."""
+    import importlib
     from dataclasses import replace
 
-    from artmap.core.params import DepthClusterParams, GroundParams, MapperParams
+    params = importlib.import_module(pkg + ".core.params")
+    DepthClusterParams, GroundParams = params.DepthClusterParams, params.GroundParams
+    MapperParams = params.MapperParams
 
     base = MapperParams()
     off = DepthClusterParams(enabled=False)
@@ -686,6 +692,149 @@ def bleed_table(console, args, reps: int, o3d_reps: int, warm: int) -> list[str]
     return failures
 
 
+# --------------------------------------------------------------------------- before / after
+
+
+def load_renamed(src: str, name: str):
+    """Another tree's ``artmap`` package (``src``: its ``src/`` folder) imported as ``name``,
+    beside this one: copied to a temporary folder with its imports rewritten."""
+    import importlib
+    import re
+    import shutil
+    import tempfile
+
+    root = tempfile.mkdtemp(prefix="artmap_before_")
+    shutil.copytree(
+        os.path.join(src, "artmap"),
+        os.path.join(root, name),
+        ignore=shutil.ignore_patterns("__pycache__"),
+    )
+    pattern = re.compile(r"\bartmap(?=[. ]|$)", re.M)
+    for folder, _, files in os.walk(os.path.join(root, name)):
+        for f in files:
+            if f.endswith(".py"):
+                path = os.path.join(folder, f)
+                with open(path) as fh:
+                    text = fh.read()
+                text = re.sub(r"(from|import) artmap\b", rf"\1 {name}", text)
+                text = pattern.sub(name, text)
+                with open(path, "w") as fh:
+                    fh.write(text)
+    sys.path.insert(0, root)
+    return importlib.import_module(name)
+
+
+def frame_runner(pkg: str, sc: BleedScene, equal: bool):
+    """One bleeding-mask frame (projection, per mask camera + lidar + fuse) with package ``pkg``."""
+    import importlib
+
+    est = importlib.import_module(pkg + ".core.estimation")
+    fusion = importlib.import_module(pkg + ".core.fusion")
+    types = importlib.import_module(pkg + ".core.types")
+    p = equal_params(pkg) if equal else importlib.import_module(pkg + ".core.params").MapperParams()
+    K = types.CameraIntrinsics(*sc.K)
+
+    def run():
+        proj = est.LidarProjection.from_scan(sc.points_lidar, sc.T_camera_lidar, K, p.lidar)
+        out = []
+        for m in sc.masks:
+            xc = est.camera_centroid(m, sc.depth, K, p.fusion.min_c, p.camera)
+            xl = est.lidar_centroid(proj, m, p.lidar)
+            fusion.fuse(xc, xl, types.SensorSetup.FUSION, p.fusion)
+            out.append(tuple(None if x is None else (*x.centroid, x.n_points) for x in (xc, xl)))
+        return out
+
+    return run
+
+
+def against(console, src: str, rounds: int) -> int:
+    """artmap of another tree (``src``) against this one, frames interleaved in one process:
+    the minimum CPU ms per frame of each; exit status 1 if any estimate differs."""
+    load_renamed(src, "artmap_before")
+    cases = (((640, 480), 16, 0.02, 1), ((640, 480), 16, 0.10, 5), ((640, 480), 16, 0.30, 10))
+    cases += (((1280, 720), 16, 0.02, 1), ((1280, 720), 16, 0.10, 5), ((640, 480), 64, 0.10, 5))
+    differ = 0
+    for (w, h), rings, fraction, n in cases:
+        sc = make_bleed_scene(w, h, fraction, n, 3, rings)
+        row = []
+        for equal in (True, False):
+            fns = {pkg: frame_runner(pkg, sc, equal) for pkg in ("artmap_before", "artmap")}
+            same = fns["artmap_before"]() == fns["artmap"]()
+            differ += not same
+            times: dict[str, list[float]] = {k: [] for k in fns}
+            for _ in range(rounds):
+                for k, fn in fns.items():
+                    c0 = time.process_time()
+                    fn()
+                    times[k].append(time.process_time() - c0)
+            before, after = (1e3 * min(times[k]) for k in ("artmap_before", "artmap"))
+            row.append(
+                f"{'equal' if equal else 'default'} {before:.3f} -> {after:.3f} ms "
+                f"({100 * (after / before - 1):+.0f} %){'' if same else ' DIFFERENT OUTPUT'}"
+            )
+        console.print(f"{w}x{h} {rings}-ring {n} x {fraction:.0%}, 3 px: " + "; ".join(row))
+    return 1 if differ else 0
+
+
+def stages(console, rounds: int) -> int:
+    """The camera kernel's stages on 5 x 10 %, 3 px, 640x480, equal parameters, by difference:
+    the whole kernel, without the radius filter, and without it with one voxel (so the scan
+    row also holds a one-voxel pass). CPU ms per frame (5 masks), minima of interleaved runs."""
+    from artmap.core import _kernels, estimation
+    from artmap.core.types import CameraIntrinsics
+
+    sc = make_bleed_scene(640, 480, 0.10, 5, 3, 16)
+    p = equal_params()
+    depth = sc.depth.reshape(-1)
+    prm, lut = estimation._camera_record(
+        p.camera, CameraIntrinsics(*sc.K), p.fusion.min_c, depth.dtype.char
+    )
+    no_filter = prm.copy()
+    no_filter[_kernels.P_CAP] = 0
+    one_voxel = no_filter.copy()
+    one_voxel[_kernels.P_VOXEL] = 100.0
+    masks = [estimation._flat_mask(m) for m in sc.masks]
+
+    def kernel(record):
+        def run():
+            for flat, words in masks:
+                n, lo, hi = _kernels.count_set(flat, words)
+                bufs = estimation._WORK.get(n, int(record[_kernels.P_N_BINS]))
+                _kernels.camera_cloud_stats(
+                    flat,
+                    words,
+                    depth,
+                    record,
+                    lut,
+                    n,
+                    lo,
+                    hi,
+                    *bufs,
+                    estimation._WORK.out,
+                    np.eye(3),
+                )
+
+        return run
+
+    fns = {"all": kernel(prm), "no filter": kernel(no_filter), "one voxel": kernel(one_voxel)}
+    times: dict[str, list[float]] = {k: [] for k in fns}
+    for fn in fns.values():
+        fn()
+    for _ in range(rounds):
+        for k, fn in fns.items():
+            c0 = time.process_time()
+            fn()
+            times[k].append(time.process_time() - c0)
+    t = {k: 1e3 * min(v) for k, v in times.items()}
+    console.print(
+        f"camera kernel, 5 x 10 %, 3 px, 640x480, equal parameters, CPU ms per frame: "
+        f"mask scan + back-projection {t['one voxel']:.2f}, voxel grid "
+        f"{t['no filter'] - t['one voxel']:.2f}, radius filter {t['all'] - t['no filter']:.2f}, "
+        f"total {t['all']:.2f}"
+    )
+    return 0
+
+
 # --------------------------------------------------------------------------- main
 
 
@@ -698,6 +847,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-cold", action="store_true", help="skip the fresh-process timing")
     ap.add_argument("--skip-no-bleed", action="store_true", help="skip the no-bleed table")
     ap.add_argument("--skip-bleed", action="store_true", help="skip the bleeding-mask table")
+    ap.add_argument(
+        "--against",
+        metavar="SRC",
+        default=None,
+        help="instead: time this artmap against another tree's (its src/ folder) in one process",
+    )
+    ap.add_argument("--stages", action="store_true", help="instead: the camera kernel's stages")
     args = ap.parse_args(argv)
 
     if hasattr(os, "sched_setaffinity"):
@@ -723,6 +879,10 @@ def main(argv: list[str] | None = None) -> int:
     from rich.table import Table
 
     console = Console(width=160)
+    if args.against:
+        return against(console, args.against, args.repeats or (5 if args.quick else 40))
+    if args.stages:
+        return stages(console, args.repeats or (5 if args.quick else 40))
     reps = args.repeats or (3 if args.quick else 40)
     o3d_reps, warm = (1, 0) if args.quick else (5, 2)
     console.print(

@@ -346,7 +346,7 @@ def _camera_record(
 
     The last record is kept beside the LRU cache under the identity of its (frozen)
     parameter objects: a mapper calls with the same objects for every mask, and hashing
-    the parameter models costs more than the rest of a small mask's Python side.
+    the parameter models costs several microseconds a call.
     """
     last = _LAST_RECORD.value
     if (
