@@ -72,22 +72,29 @@ def frames(loop: int) -> list:
 
 
 def plot(rows: list[tuple[int, float, float]], path: str, title: str) -> None:
-    """RSS and traced memory [MiB] over data time [min] (frames / 15 per s) as a PNG."""
+    """RSS [MiB] (left axis) and traced memory [MiB] (right axis, Python objects) over data
+    time [min] (frames / 15 per s) as a PNG."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     minutes = [r[0] / FPS / 60 for r in rows]
-    fig, ax = plt.subplots(figsize=(7, 3.2), dpi=120)
-    ax.plot(minutes, [r[1] for r in rows], "o-", ms=3, label="RSS")
-    ax.plot(minutes, [r[2] for r in rows], "s-", ms=3, label="tracemalloc (Python objects)")
+    fig, ax = plt.subplots(figsize=(7.5, 3.4), dpi=120)
+    ax.plot(minutes, [r[1] for r in rows], "o-", ms=3, color="C0", label="RSS (left)")
+    ax.set_ylim(0, max(r[1] for r in rows) * 1.2)
     ax.set_xlabel(f"data time [min] ({FPS:.0f} frames/s)")
-    ax.set_ylabel("MiB")
-    ax.set_ylim(0, max(r[1] for r in rows) * 1.15)
-    ax.set_title(title, fontsize=9)
+    ax.set_ylabel("RSS [MiB]", color="C0")
+    right = ax.twinx()
+    right.plot(minutes, [r[2] for r in rows], "s-", ms=3, color="C1",
+               label="tracemalloc: Python objects (right)")  # fmt: skip
+    right.set_ylim(0, max(r[2] for r in rows) * 1.5)
+    right.set_ylabel("traced [MiB]", color="C1")
+    ax.set_title(title, fontsize=8)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="center right")
+    lines = ax.get_legend_handles_labels()
+    more = right.get_legend_handles_labels()
+    ax.legend(lines[0] + more[0], lines[1] + more[1], fontsize=8, loc="lower right")
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
@@ -245,7 +252,7 @@ def main(argv: list[str] | None = None) -> int:
             fh.writelines(f"{f},{r:.2f},{t:.3f}\n" for f, r, t in rows)
     if args.plot:
         title = (
-            f"artmap mapper memory, {args.frames:,} frames of the example room "
+            f"artmap mapper, {args.frames:,} frames of the example room "
             f"({args.frames / FPS / 60:.0f} min at {FPS:.0f} frames/s), stamps cap {cap}"
         )
         plot(rows, args.plot, title)
