@@ -31,6 +31,15 @@ def test_simulate_checkpoints_every_n_frames(
     assert seen[10] >= 0 and seen[29] == seen[20]  # written at 10, 20 (and 30), not between
     # the last checkpoint is the stable buffer; the final merge can only join artifacts of it
     assert seen[30] >= len(run.setups["fusion"].map_data.artifacts) > 0
+    # the map knows its world: the world's name and its floor plan's hash (issue 14)
+    from artmap.io.occupancy_map import grid_sha256
+    from artmap.sim.floorplan import world_occupancy
+
+    env = run.setups["fusion"].map_data.environment
+    world = load_world(tiny_world_file)
+    assert env is not None and env.name == world.name
+    assert env.map_sha256 == grid_sha256(world_occupancy(world))
+    assert load_map(path).environment == env
 
 
 def test_kill_9_during_simulate_keeps_the_map(

@@ -24,9 +24,11 @@ from typing import Any
 import numpy as np
 
 from artmap.config import ArtmapConfig, with_overrides
+from artmap.core.artifact_map import Environment
 from artmap.core.geometry import invert_transform
 from artmap.core.types import Artifact, Detection, FloatArray, Frame, SensorSetup
 from artmap.eval.groundtruth import FAR_RANGE, GroundTruth, GroundTruthObject
+from artmap.io.occupancy_map import grid_sha256
 from artmap.run import Callback, RunState, SaveMap, Sink, SourceItem, run_frames
 from artmap.sim.detector import SimulatedDetector
 from artmap.sim.floorplan import world_occupancy
@@ -308,8 +310,10 @@ def simulate(
     for name, cfg in (variants or {}).items():
         mappers[name] = Mapper(mapper_config(cfg, cfg.sensors))
     grid = world_occupancy(inst.spec)  # the robot is localized in the world's floor plan
+    environment = Environment(inst.spec.name, grid_sha256(grid))
     for m in mappers.values():
         m.set_static_map(grid)
+        m.environment = m.environment or environment
     uses_lidar = any(m.config.sensors is not SensorSetup.CAMERA for m in mappers.values())
     source = SimulatorSource(
         inst, profile, nthreads=nthreads, uses_lidar=uses_lidar, max_frames=max_frames

@@ -213,6 +213,11 @@ def test_artmap_map_gives_the_mapper_the_recordings_map_for_the_lidar(
     if frame_id == "map":
         # the camera sees the walls behind the objects: their returns are dropped
         assert mapper.stats.lidar_static_returns > 0
+        # the map's environment is that grid (issue 14): maps of the same /map merge
+        from artmap.core.artifact_map import Environment
+        from artmap.io.occupancy_map import grid_sha256
+
+        assert mapper.environment == Environment("map", grid_sha256(example_walls()))
     else:
-        assert mapper.stats.lidar_static_returns == 0
+        assert mapper.stats.lidar_static_returns == 0 and mapper.environment is None
         assert "static map not used: /map is in frame 'odom', the map frame is 'map'" in caplog.text

@@ -308,7 +308,9 @@ def _give_static_map(mapper: Any, path: Path, topics: dict[str, TopicInfo], map_
     for ``lidar.static_map``: the robot was localized in it, so lidar returns on its walls
     are background. Read by a reader of its own before the run (a map is latched once,
     usually at the start); a map that cannot be read or is in another frame is a warning.
-    ``identity.occupancy_map`` in the config takes precedence (the Mapper read it)."""
+    ``identity.occupancy_map`` in the config takes precedence (the Mapper read it). A map
+    whose environment is unknown gets the grid's hash (name ``identity.environment`` or
+    ``map``), so maps of the same site merge and maps of other sites are refused."""
     if find_map_topic(topics) is None or not hasattr(mapper, "set_static_map"):
         return
     identity = getattr(getattr(mapper, "config", None), "identity", None)
@@ -327,6 +329,12 @@ def _give_static_map(mapper: Any, path: Path, topics: dict[str, TopicInfo], map_
                     grid.frame_id, map_frame)  # fmt: skip
         return
     mapper.set_static_map(grid)
+    if getattr(mapper, "environment", ()) is None:  # the map's identity: this grid's hash
+        from artmap.core.artifact_map import Environment
+        from artmap.io.occupancy_map import grid_sha256
+
+        name = identity.environment if identity is not None and identity.environment else "map"
+        mapper.environment = Environment(name, grid_sha256(grid))
 
 
 class RecordingSource:
