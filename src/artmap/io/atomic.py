@@ -8,12 +8,15 @@ a read-only folder) leaves the old file as it was and no temp file behind.
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 import secrets
 import shutil
 import stat
 import tempfile
 from pathlib import Path
+
+log = logging.getLogger(__name__)
 
 
 def atomic_write_text(path: str | Path, text: str, *, backup: bool = False) -> Path:
@@ -32,6 +35,7 @@ def atomic_write_bytes(path: str | Path, data: bytes, *, backup: bool = False) -
     """Write ``data`` to ``path`` atomically, like :func:`atomic_write_text`."""
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale_temps(target)
     fd, tmp = _create_temp(target, ".tmp")
     try:
         with os.fdopen(fd, "wb") as fh:
@@ -58,12 +62,40 @@ def _create_temp(target: Path, suffix: str) -> tuple[int, str]:
     """
     flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0)
     for _ in range(100):
-        tmp = target.parent / f".{target.name}.{secrets.token_hex(4)}{suffix}"
+        tmp = target.parent / f".{target.name}.{os.getpid()}-{secrets.token_hex(4)}{suffix}"
         try:
             return os.open(tmp, flags, 0o666), str(tmp)
         except FileExistsError:  # pragma: no cover - 2^32 names
             continue
     raise FileExistsError(f"no free temp file name next to {target}")  # pragma: no cover
+
+
+def remove_stale_temps(target: Path) -> list[Path]:
+    """Remove the temp files of ``target`` that killed writers left (their PID is gone).
+
+    A temp file of a process still running (another writer of the same file) is kept;
+    one named without a PID (written before PIDs were added) is left alone too.
+    Returns what was removed (each logged)."""
+    removed = []
+    for tmp in target.parent.glob(f".{target.name}.*-*.tmp"):
+        pid = tmp.name[len(target.name) + 2 :].split("-", 1)[0]
+        if not pid.isdigit() or int(pid) == os.getpid() or _alive(int(pid)):
+            continue
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+            removed.append(tmp)
+            log.info("removed %s, left by a writer that was killed", tmp)
+    return removed
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process: it runs
+        return True
+    return True
 
 
 def _keep_mode(target: Path, fd: int) -> None:

@@ -69,6 +69,17 @@ def _pose_covariance_type(params: NodeParams) -> Any:
     return PoseWithCovarianceStamped
 
 
+def _subscribe_map(rospy: Any, topic: str, live: EditableLiveMapper) -> None:
+    """The occupancy grid of ``lidar.static_map``; without nav_msgs the node maps without it."""
+    try:
+        from nav_msgs.msg import OccupancyGrid
+    except ImportError:
+        rospy.logwarn("~map_topic %s not subscribed: nav_msgs is not installed (Debian: "
+                      "apt-get install python3-nav-msgs); the lidar's static map is off", topic)  # fmt: skip
+        return
+    rospy.Subscriber(topic, OccupancyGrid, live.set_occupancy_grid, queue_size=1)
+
+
 def _subscribe(rospy: Any, params: NodeParams, live: EditableLiveMapper) -> str:
     """TF, camera info, labels, pose covariance and the synchronised frame topics; the anchor."""
     import message_filters
@@ -82,9 +93,7 @@ def _subscribe(rospy: Any, params: NodeParams, live: EditableLiveMapper) -> str:
     if params.labels_topic:
         rospy.Subscriber(params.labels_topic, String, lambda m: live.set_labels(m.data))
     if params.map_topic:
-        from nav_msgs.msg import OccupancyGrid
-
-        rospy.Subscriber(params.map_topic, OccupancyGrid, live.set_occupancy_grid, queue_size=1)
+        _subscribe_map(rospy, params.map_topic, live)
     if params.pose_covariance_topic:
         rospy.Subscriber(params.pose_covariance_topic, _pose_covariance_type(params),
                          live.add_pose_covariance, queue_size=50)  # fmt: skip
