@@ -96,7 +96,11 @@ def test_node_publishes_markers_and_saves_on_sigterm(ros_master: dict, tmp_path:
                     pubs[key].publish(msgs[key])
                 time.sleep(FRAME_PERIOD_S)
 
+        # the loop twice (2 s apart): the node drops a frame that arrives while it is still busy
+        # (its first frames load the numba kernels), and one loop gives a person only 8
+        # detections of 14 frames, so two dropped frames left it short of stability
         publish(render(14))
+        publish(render(14, start=T0 + 2 * S))
 
         def stable_markers() -> bool:
             return bool(got) and any(m.ns == "stable" for m in got[-1].markers)
@@ -109,10 +113,14 @@ def test_node_publishes_markers_and_saves_on_sigterm(ros_master: dict, tmp_path:
 
         save = rospy.ServiceProxy("/artmap/save", Trigger)
         save.wait_for_service(30)
-        assert save().success
+
+        def others_mapped() -> bool:  # the stabilizer thread promotes them on its own period
+            assert save().success
+            return any(a.class_name in ("person", "plant") for a in load_map(out).artifacts)
+
+        wait_for(others_mapped, "a person or plant of the first loop in the saved map")
         before = load_map(out)
         others = [a for a in before.artifacts if a.class_name in ("person", "plant")]
-        assert others, "the first loop mapped no person or plant: nothing to filter"
 
         # a runtime class change: only chairs and couches are mapped from now on
         rospy.set_param("/artmap/classes", "couch,chair")
