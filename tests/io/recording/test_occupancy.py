@@ -221,3 +221,21 @@ def test_artmap_map_gives_the_mapper_the_recordings_map_for_the_lidar(
     else:
         assert mapper.stats.lidar_static_returns == 0 and mapper.environment is None
         assert "static map not used: /map is in frame 'odom', the map frame is 'map'" in caplog.text
+
+
+def test_the_recordings_map_is_read_once_for_the_static_map_and_the_output(
+    rendered: list, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from artmap.io.recording import occupancy, write_recording
+
+    bag = write_recording(tmp_path / "m.bag", rendered[:2], occupancy=example_walls())
+    opened: list[Path] = []
+    real = occupancy.open_recording
+    monkeypatch.setattr(occupancy, "open_recording", lambda p: opened.append(p) or real(p))
+    first = occupancy_from_recording(bag)
+    second = occupancy_from_recording(bag)
+    assert first is not None and second is first and len(opened) == 1
+    write_recording(tmp_path / "m.bag", rendered[:2], occupancy=example_walls("odom"),
+                    overwrite=True)  # fmt: skip
+    third = occupancy_from_recording(bag)
+    assert len(opened) == 2 and third is not None and third[1].frame_id == "odom"

@@ -93,8 +93,27 @@ def latest_grid(reader: RecordingReader, topic: str) -> OccupancyMap | None:
     return None if last is None else grid_from_message(last)
 
 
+#: the last recording's map, keyed by (path, mtime, size): ``artmap map`` reads it before the
+#: run (the static map) and again after it (occupancy.yaml); a changed file is read anew
+_last: tuple[tuple[str, int, int], tuple[str, OccupancyMap] | None] | None = None
+
+
 def occupancy_from_recording(path: str | Path) -> tuple[str, OccupancyMap] | None:
     """``(topic, grid)``: the latest map of the recording at ``path``; None when it has none."""
+    global _last
+    try:
+        st = Path(path).stat()
+    except OSError:
+        return _read_occupancy(path)  # open_recording names the problem in one line
+    key = (str(Path(path).resolve()), st.st_mtime_ns, st.st_size)
+    if _last is not None and _last[0] == key:
+        return _last[1]
+    found = _read_occupancy(path)
+    _last = (key, found)
+    return found
+
+
+def _read_occupancy(path: str | Path) -> tuple[str, OccupancyMap] | None:
     reader = open_recording(path)
     try:
         topic = find_map_topic(reader.topics())
