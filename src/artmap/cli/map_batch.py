@@ -69,6 +69,7 @@ def run_info(
         "stats": result.stats,
         "corrupt_chunks": dict(vars(result.chunk_report)) if result.chunk_report else None,
         "checkpoint_failures": result.checkpoint_failures,
+        "reader_process_cpu_s": result.reader_process_cpu_s,
         "occupancy_map": None if occupancy is None else str(occupancy[1]),
     }
 
@@ -163,6 +164,7 @@ def map_one(job: MapJob) -> dict[str, Any]:
         out_map=job.out / "artifacts.yaml",
         markers=job.out / "markers.mcap" if job.markers else None,
         max_frames=job.max_frames,
+        prefetch_process=False,  # the recordings are mapped in parallel already
     )
     occupancy = write_occupancy(job.recording, job.out, rec_cfg.frames.map)
     info = {**run_info(job.recording, rec_cfg, result, occupancy),

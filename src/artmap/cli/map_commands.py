@@ -99,6 +99,15 @@ RecordingsArg = Annotated[
 MapWorkersOpt = Annotated[
     int, typer.Option(min=1, help="Worker processes for several recordings (one per recording).")
 ]
+PrefetchProcessOpt = Annotated[
+    bool | None,
+    typer.Option(
+        "--prefetch-process/--no-prefetch-process",
+        help="Read and decode the recording (and run the instance-ids segmenter) in a second "
+        "process while this one maps; the same map. Default: on with 2+ cores.",
+        show_default=False,
+    ),
+]
 ListTopicsOpt = Annotated[
     bool, typer.Option("--list-topics", help="List the recording's topics and exit.")
 ]
@@ -129,6 +138,7 @@ def map_command(
     markers: MarkersOpt = True,
     max_frames: MaxFramesOpt = None,
     strict: StrictOpt = False,
+    prefetch_process: PrefetchProcessOpt = None,
     list_topics: ListTopicsOpt = False,
     segmenter: SegmenterOpt = "onnx",
     model: ModelOpt = None,
@@ -180,11 +190,10 @@ def map_command(
         executor = executor_from_options(workers, ray, cpus_per_task, memory_per_task, retries)
         _map_batch(found, out, cfg, seg_args, markers, max_frames, strict, executor)
         return
-    recording = found[0]
-    map_path = out / "artifacts.yaml"
+    recording, map_path, t0 = found[0], out / "artifacts.yaml", time.perf_counter()
     markers_path = out / "markers.mcap" if markers else None
-    t0 = time.perf_counter()
-    result = _map(recording, cfg, seg, rec_cfg, map_path, markers_path, max_frames)
+    run = (cfg, seg, rec_cfg, map_path, markers_path, max_frames, prefetch_process)
+    result = _map(recording, *run)
     occupancy = _write_occupancy(recording, out, rec_cfg.frames.map)
     info = _run_info(recording, rec_cfg, result, occupancy)
     write_run_files(out, cfg, {**info, "wall_s": time.perf_counter() - t0})
@@ -250,8 +259,12 @@ def _print_topics(recording: Path) -> None:
 
 @contextmanager
 def _mapping_progress() -> Iterator[Callable[[Any], None]]:
-    """A progress bar on stderr; yields the ``progress`` callback of ``map_recording``."""
-    with Progress(
+    """A progress bar on stderr; yields the ``progress`` callback of ``map_recording``.
+
+    The bar (and its refresh thread) starts at the first callback, after the first frame:
+    the reading process is forked before, from a process without threads.
+    """
+    bar = Progress(
         TextColumn("[bold]mapping"),
         BarColumn(),
         MofNCompleteColumn(),
@@ -260,10 +273,16 @@ def _mapping_progress() -> Iterator[Callable[[Any], None]]:
         TextColumn("artifacts {task.fields[artifacts]}"),
         TimeElapsedColumn(),
         console=err_console,
-    ) as bar:
-        task = bar.add_task("mapping", total=None, processed=0, skipped=0, artifacts=0)
+    )
+    task = bar.add_task("mapping", total=None, processed=0, skipped=0, artifacts=0)
+    started = False
+    try:
 
         def on_progress(p: Any) -> None:
+            nonlocal started
+            if not started:
+                started = True
+                bar.start()
             bar.update(
                 task,
                 total=p.total_images or None,
@@ -274,6 +293,9 @@ def _mapping_progress() -> Iterator[Callable[[Any], None]]:
             )
 
         yield on_progress
+    finally:
+        if started:
+            bar.stop()
 
 
 def _map(
@@ -284,6 +306,7 @@ def _map(
     map_path: Path,
     markers_path: Path | None,
     max_frames: int | None,
+    prefetch_process: bool | None = None,
 ) -> Any:
     """``map_recording`` with a progress bar: the recording mapped into ``map_path``."""
     from artmap.io.recording import map_recording
@@ -294,6 +317,7 @@ def _map(
         return map_recording(
             recording, mapper=mapper, segmenter=seg, recording=rec_cfg, out_map=map_path,
             markers=markers_path, progress=on_progress, max_frames=max_frames,
+            prefetch_process=prefetch_process,
         )  # fmt: skip
 
 

@@ -11,6 +11,8 @@ from __future__ import annotations
 import bisect
 import contextlib
 import logging
+import signal
+import threading
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -186,6 +188,8 @@ class MapResult:
     chunk_report: ChunkReport | None = None
     #: checkpoints that failed during the run (each was logged and retried)
     checkpoint_failures: int = 0
+    #: CPU time of the process that read the recording [s]; None: read in this process
+    reader_process_cpu_s: float | None = None
 
 
 class _MarkerOutput:
@@ -259,6 +263,7 @@ def map_recording(
     progress: Callable[[Progress], None] | None = None,
     max_frames: int | None = None,
     open_reader: Callable[[Path], RecordingReader] | None = None,
+    prefetch_process: bool | None = None,
 ) -> MapResult:
     """Map a ROS 1 / ROS 2 / MCAP recording.
 
@@ -275,6 +280,12 @@ def map_recording(
         max_frames: stop after this many images.
         open_reader: opens the recording (default: :func:`open_recording`, by file type);
             ``artmap doctor`` passes one that watches the messages the run reads.
+        prefetch_process: read, decode (and segment, for ``instance-ids``) in a second
+            process while this one maps (:mod:`artmap.io.recording.prefetch`; the same
+            map); None: when 2+ cores are available and ``open_reader`` is not given.
+
+    SIGTERM stops the run as Ctrl-C does (the map so far is saved, then
+    ``KeyboardInterrupt`` is raised), when this is called from the main thread.
 
     Raises:
         RecordingError: missing topics (listing what the recording holds), an
@@ -295,12 +306,36 @@ def map_recording(
                 f"in the recording config; it holds:\n{describe_topics(topics)}"
             )
         _give_static_map(mapper, Path(path), topics, cfg.frames.map)
-        return _run(
-            reader, topics, resolved, cfg, mapper, segmenter, want_ids, out_map,
-            Path(markers) if markers is not None else None, intrinsics, progress, max_frames, t0,
-        )  # fmt: skip
+        if prefetch_process is None:
+            from artmap.io.recording.prefetch import prefetch_process_available
+
+            prefetch_process = open_reader is None and prefetch_process_available()
+        with _sigterm_interrupts():
+            return _run(
+                reader, topics, resolved, cfg, mapper, segmenter, want_ids, out_map,
+                Path(markers) if markers is not None else None, intrinsics, progress,
+                max_frames, t0, prefetch_process,
+            )  # fmt: skip
     finally:
         reader.close()
+
+
+def _interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+@contextlib.contextmanager
+def _sigterm_interrupts() -> Iterator[None]:
+    """SIGTERM raises ``KeyboardInterrupt`` while mapping (the run saves the map, as for
+    Ctrl-C); the handler before is restored. Only in the main thread (Python's rule)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    before = signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, before)
 
 
 def _give_static_map(mapper: Any, path: Path, topics: dict[str, TopicInfo], map_frame: str) -> None:
@@ -473,7 +508,7 @@ class _ProgressSink:
     #: how often the stable artifacts are counted [s, wall clock] (counting copies them all)
     COUNT_EVERY_S = 0.25
 
-    def __init__(self, source: RecordingSource, callback: Callable[[Progress], None] | None):
+    def __init__(self, source: Any, callback: Callable[[Progress], None] | None):
         self.source = source
         self.callback = callback
         self.progress = Progress(total_images=source.total)
@@ -534,11 +569,16 @@ def _run(
     progress_cb: Callable[[Progress], None] | None,
     max_frames: int | None,
     t0: float,
+    prefetch_process: bool = False,
 ) -> MapResult:
-    source = RecordingSource(
+    source: Any = RecordingSource(
         reader, topics, resolved, cfg, segmenter=segmenter, want_ids=want_ids,
         intrinsics=intrinsics, max_frames=max_frames,
     )  # fmt: skip
+    if prefetch_process:
+        from artmap.io.recording.prefetch import ProcessSource
+
+        source = ProcessSource(source, segment=want_ids)
     out = _MarkerOutput(markers_path, cfg.frames.map)
     markers = _MarkerSink(out, int(cfg.markers_every_s * 1e9))
     progress = _ProgressSink(source, progress_cb)
@@ -546,7 +586,11 @@ def _run(
         out_map, every_s=cfg.checkpoint_every_s, every_frames=cfg.checkpoint_every_frames,
         on_checkpoint=markers.out.flush,  # the markers so far reach the disk too
     )  # fmt: skip
-    state = run_frames(source, mapper, segmenter=segmenter, sinks=[markers, save, progress])
+    try:
+        state = run_frames(source, mapper, segmenter=segmenter, sinks=[markers, save, progress])
+    finally:
+        if prefetch_process:
+            source.close()  # the producer ends with the run, however it ends
     artifacts = state.artifacts["map"]
     if markers.error:
         raise RecordingError(f"{markers.error}; the map was saved to {out_map}")
@@ -565,4 +609,5 @@ def _run(
         wall_s=time.perf_counter() - t0,
         chunk_report=getattr(reader, "chunk_report", None),
         checkpoint_failures=getattr(mapper, "checkpoint_failures", 0),
+        reader_process_cpu_s=getattr(source, "producer_cpu_s", None),
     )
