@@ -6,7 +6,9 @@
 ``record`` simulates each (world, seed, profile) and stores every frame and its detections
 exactly as the mappers got them (depth kept only inside the detections' masks: the mapper
 reads nothing else of it) plus the ground truth, in ``--cache`` (default
-``.cache/replay``, git-ignored). ``map`` replays the stored frames through every variant
+``.cache/replay``, git-ignored; the first ``FULL_DEPTH_FRAMES`` frames keep their whole
+depth image, which the lidar-camera extrinsic refinement reads; ``add-depth`` renders them
+again for a run recorded before that). ``map`` replays the stored frames through every variant
 of a variants file (the format of ``benchmarks/ablate.py``) and prints found % / correct % /
 median error per world and variant, and pooled. Replaying a run takes seconds instead of
 the minute and a half of rendering, so a parameter can be studied over many runs; the
@@ -33,26 +35,29 @@ import yaml
 from ablate import _deep, _variant  # the variants-file format is ablate.py's
 
 CACHE = Path(".cache/replay")
+#: frames whose depth is stored whole (the extrinsic refinement's window reads all of it)
+FULL_DEPTH_FRAMES = 150
 
 
 def _path(cache: Path, profile: str, world: str, seed: int) -> Path:
     return cache / f"{profile}-{Path(world).stem}-s{seed}.pkl"
 
 
-def record(job: tuple[str, int, str, str]) -> str:
+def record(job: tuple[Any, ...]) -> str:
     """Simulate one run and store its frames, detections and ground truth."""
     from artmap.config import config_from_dict
     from artmap.sim.profile import load_profile
     from artmap.sim.run import simulate
     from artmap.sim.world_spec import load_world
 
-    world, seed, profile, cache = job
+    world, seed, profile, cache = job[:4]
+    max_frames = job[4] if len(job) > 4 else None
     out = _path(Path(cache), profile, world, seed)
     frames: list[bytes] = []
 
     def keep(frame: Any, detections: list[Any]) -> None:
         depth = frame.depth
-        if depth is not None:
+        if depth is not None and len(frames) >= FULL_DEPTH_FRAMES:
             union = np.zeros(depth.shape, dtype=bool)
             for d in detections:
                 union |= d.mask
@@ -64,14 +69,42 @@ def record(job: tuple[str, int, str, str]) -> str:
     t0 = time.perf_counter()
     run = simulate(
         load_world(world), load_profile(profile), seed=seed, setups=(), config=cfg,
-        variants={"fusion": cfg}, nthreads=1, on_frame_data=keep,
+        variants={"fusion": cfg}, nthreads=1, on_frame_data=keep, max_frames=max_frames,
     )  # fmt: skip
+    if max_frames is not None:  # `add-depth`: the first frames whole, into the stored run
+        return _add_depth(out, frames, time.perf_counter() - t0)
+    _write(out, {"frames": frames, "ground_truth": run.ground_truth,
+                 "full_depth_frames": FULL_DEPTH_FRAMES})  # fmt: skip
+    return f"{out} ({len(frames)} frames, {time.perf_counter() - t0:.0f} s)"
+
+
+def _write(out: Path, data: dict[str, Any]) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_suffix(".tmp")
     with tmp.open("wb") as f:
-        pickle.dump({"frames": frames, "ground_truth": run.ground_truth}, f, protocol=5)
+        pickle.dump(data, f, protocol=5)
     tmp.replace(out)
-    return f"{out} ({len(frames)} frames, {time.perf_counter() - t0:.0f} s)"
+
+
+def _add_depth(out: Path, fresh: list[bytes], seconds: float) -> str:
+    """Put the whole depth of the first frames (rendered again) into a run recorded before
+    ``FULL_DEPTH_FRAMES`` existed, after checking that the renders are the same frames."""
+    data = pickle.loads(out.read_bytes())
+    for k, blob in enumerate(fresh):
+        new, dets = pickle.loads(zlib.decompress(blob))
+        old, _ = pickle.loads(zlib.decompress(data["frames"][k]))
+        if old.stamp != new.stamp or (old.depth is None) != (new.depth is None):
+            raise SystemExit(f"{out}: frame {k} differs from the stored run; record it again")
+        if new.depth is not None:
+            union = np.zeros(new.depth.shape, dtype=bool)
+            for d in dets:
+                union |= d.mask
+            if not np.array_equal(np.where(union, new.depth, 0).astype(new.depth.dtype), old.depth):
+                raise SystemExit(f"{out}: frame {k}'s depth differs from the stored run")
+        data["frames"][k] = blob
+    data["full_depth_frames"] = len(fresh)
+    _write(out, data)
+    return f"{out} (whole depth of the first {len(fresh)} frames, {seconds:.0f} s)"
 
 
 def replay(job: tuple[Path, dict[str, dict[str, Any]]]) -> tuple[str, dict[str, Any]]:
@@ -93,10 +126,18 @@ def replay(job: tuple[Path, dict[str, dict[str, Any]]]) -> tuple[str, dict[str, 
     grid = world_occupancy(load_world(path.stem.split("-")[1]))
     for m in mappers.values():
         m.set_static_map(grid)  # the world's floor plan, as `artmap simulate` gives it
-    for blob in data["frames"]:
+    whole = data.get("full_depth_frames", 0)
+    for k, blob in enumerate(data["frames"]):
         frame, dets = pickle.loads(zlib.decompress(blob))
         _complete(frame)
-        for m in mappers.values():
+        for name, m in mappers.items():
+            if k >= whole and m.extrinsic.wants_frames:
+                # the refinement would read depth the cache holds only inside the masks
+                raise SystemExit(
+                    f"{path}: variant {name!r} refines the extrinsic on frame {k}, but the "
+                    f"cache holds whole depth images for the first {whole} frames only: run "
+                    "`add-depth` for it (or record it again)"
+                )
             m.process(frame, dets, on_error="skip")
     out = {}
     for k, m in mappers.items():
@@ -125,7 +166,7 @@ def _jobs(args: argparse.Namespace) -> list[tuple[str, int]]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     sub = ap.add_subparsers(dest="cmd", required=True)
-    for name in ("record", "map"):
+    for name in ("record", "map", "add-depth"):
         p = sub.add_parser(name)
         if name == "map":
             p.add_argument("variants", type=Path, help="YAML: name -> config overrides")
@@ -137,8 +178,9 @@ def main() -> None:
     args = ap.parse_args()
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        if args.cmd == "record":
-            jobs = [(w, s, args.profile, str(args.cache)) for w, s in _jobs(args)]
+        if args.cmd in ("record", "add-depth"):
+            n = FULL_DEPTH_FRAMES if args.cmd == "add-depth" else None
+            jobs = [(w, s, args.profile, str(args.cache), n) for w, s in _jobs(args)]
             for line in pool.map(record, jobs):
                 print("recorded", line, flush=True)
             return

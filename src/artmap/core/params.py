@@ -296,6 +296,47 @@ class StaticMapParams:
             )
 
 
+@dataclass(frozen=True)
+class ExtrinsicRefinementParams:
+    """The lidar-camera extrinsic refined on the run's own frames
+    (:mod:`artmap.core.extrinsic_refinement`).
+
+    Every ``every``-th frame that has both depth and a scan is kept (its depth image and
+    its scan in the camera frame through the given ``T_camera_lidar``) until ``frames``
+    are kept; then the small rigid correction that best puts the lidar points on the depth
+    (:func:`artmap.core.extrinsic_check.refine_extrinsic`, within ``max_angle_deg`` /
+    ``max_shift_m``, at most ``max_points`` points) is fitted once, and applied to every
+    later frame if it lowers the truncated relative depth residual by ``min_gain`` (a
+    fraction) or more. A degree of rotation error moves a lidar return 35 cm at 20 m, so
+    far objects' lidar centroids miss the object without it. ``enabled: false`` (and
+    recordings without depth) keep the extrinsic as given: the paper's pipeline.
+    """
+
+    __pydantic_config__ = _STRICT
+
+    enabled: bool = True
+    frames: int = 30
+    every: int = 3
+    max_points: int = 400_000
+    max_angle_deg: float = 3.0
+    max_shift_m: float = 0.05
+    min_gain: float = 0.1
+
+    def __post_init__(self) -> None:
+        _non_negative(
+            "extrinsic_refinement", max_angle_deg=self.max_angle_deg, max_shift_m=self.max_shift_m
+        )
+        if self.frames < 1 or self.every < 1 or self.max_points < 1000:
+            raise ConfigError(
+                "extrinsic_refinement: frames and every must be >= 1 and max_points >= 1000, "
+                f"got {self.frames}, {self.every}, {self.max_points}"
+            )
+        if not 0.0 <= self.min_gain < 1.0:
+            raise ConfigError(
+                f"extrinsic_refinement.min_gain: must be in [0, 1), got {self.min_gain}"
+            )
+
+
 #: (horizontal, vertical) angular steps [deg] of common scanners, for
 #: ``lidar.resolution_deg: NAME`` (datasheet values; non-uniform ring spacings are given as
 #: their mean over the vertical field of view, horizontal steps at 10 Hz / 1024 columns)
@@ -353,6 +394,8 @@ class LidarCentroidParams:
         ground: ground removal (:class:`GroundParams`).
         static_map: returns on the known occupancy map are background
             (:class:`StaticMapParams`).
+        extrinsic_refinement: the lidar-camera extrinsic refined on the run's own depth
+            (:class:`ExtrinsicRefinementParams`).
         exclusive_masks: where detections' masks overlap, a lidar point belongs to the
             nearest one whose range cluster holds it; farther masks do not see it
             (:func:`artmap.core.estimation.exclusive_lidar_points`). Masks that never
@@ -389,6 +432,9 @@ class LidarCentroidParams:
     )
     ground: GroundParams = field(default_factory=GroundParams)
     static_map: StaticMapParams = field(default_factory=StaticMapParams)
+    extrinsic_refinement: ExtrinsicRefinementParams = field(
+        default_factory=ExtrinsicRefinementParams
+    )
     exclusive_masks: bool = True
     exclusive_duplicate_iou: float = 0.5
 

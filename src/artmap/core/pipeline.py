@@ -25,6 +25,7 @@ from artmap.core.estimation import (
     exclusive_lidar_points,
     lidar_centroid,
 )
+from artmap.core.extrinsic_refinement import IDENTITY, ExtrinsicRefiner, make_refiner
 from artmap.core.fusion import (
     FusedEstimate,
     consistent,
@@ -111,6 +112,10 @@ class ArtifactsMapper:
         self.last_outcomes: list[str] = []
         self._uses_camera = self.params.sensors in (SensorSetup.CAMERA, SensorSetup.FUSION)
         self._uses_lidar = self.params.sensors in (SensorSetup.LIDAR, SensorSetup.FUSION)
+        #: the lidar-camera extrinsic refined on the first frames (lidar.extrinsic_refinement)
+        self.extrinsic: ExtrinsicRefiner = make_refiner(
+            self.params.lidar.extrinsic_refinement, self._uses_camera and self._uses_lidar
+        )
         if self.params.manager.stabilizer == "thread":
             self.manager.start()
 
@@ -270,9 +275,19 @@ class ArtifactsMapper:
     def _lidar_projection(self, frame: Frame, up: np.ndarray) -> LidarProjection:
         if not self._uses_lidar or frame.lidar_points is None or frame.T_camera_lidar is None:
             return LidarProjection.empty()
+        T_camera_lidar = frame.T_camera_lidar
+        if self.extrinsic.wants_frames and frame.depth is not None:
+            pts = np.asarray(frame.lidar_points, dtype=np.float64)[:, :3]
+            self.extrinsic.offer(
+                pts @ T_camera_lidar[:3, :3].T + T_camera_lidar[:3, 3],
+                frame.depth_metres(),
+                frame.intrinsics,
+            )
+        if self.extrinsic.correction is not IDENTITY:
+            T_camera_lidar = self.extrinsic.correction @ T_camera_lidar
         return LidarProjection.from_scan(
             frame.lidar_points,
-            frame.T_camera_lidar,
+            T_camera_lidar,
             frame.intrinsics,
             self.params.lidar,
             up=up,

@@ -5,7 +5,7 @@
 # consistency test, fusion by the distance bands of Eq. 4-5 (no covariances), the
 # Euclidean association gate, the moving average of Eq. 7 and the RMS stability test,
 # every mask with all its lidar points (no occlusion step between overlapping masks, the
-# returns on the occupancy map's walls kept).
+# returns on the occupancy map's walls kept, the lidar-camera extrinsic as given).
 # artmap's defaults differ there (artmap.core.params documents each); the rest is the
 # same. Use: --config <this file>.
 camera:
@@ -15,6 +15,8 @@ lidar:
   filter_max_removed: 1.0
   exclusive_masks: false
   static_map:
+    enabled: false
+  extrinsic_refinement:
     enabled: false
   ground:
     enabled: false
