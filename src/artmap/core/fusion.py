@@ -25,14 +25,26 @@ distance it returns (as the paper's camera-only and lidar-only experiments).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from artmap.core.estimation import CentroidEstimate
 from artmap.core.params import FusionParams
 from artmap.core.types import FloatArray, Sensor, SensorSetup
-from artmap.core.uncertainty import information_fusion, mahalanobis2
+from artmap.core.uncertainty import (
+    Sym6,
+    Vec3,
+    information_fusion,
+    information_fusion6,
+    mahalanobis2,
+    quadratic,
+    sym3,
+    sym_add,
+    sym_inverse,
+    upper,
+)
 
 
 @dataclass(frozen=True, slots=True)
@@ -112,30 +124,79 @@ def fuse_information(
     scalar weight ``w = tr S_L / (tr S_C + tr S_L)`` on the camera's (``FusedEstimate.weight``).
     The Euclidean ``consistency_gate`` is checked before (:func:`consistent`).
     """
+    fused = fuse_information6(
+        camera,
+        lidar,
+        None if cov_camera is None else upper(cov_camera),
+        None if cov_lidar is None else upper(cov_lidar),
+        setup,
+        params,
+    )
+    if fused is None or fused.sensors is _BOTH:
+        return fused
+    return replace(fused, covariance=cov_camera if fused.sensors is _CAMERA else cov_lidar)
+
+
+def _norm(v: Vec3) -> float:
+    """``np.linalg.norm`` of a 3-vector, bit for bit (the same sequential sum)."""
+    return math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+
+
+def _xyz(v: FloatArray) -> Vec3:
+    x, y, z = v.tolist()
+    return x, y, z
+
+
+def fuse_information6(
+    camera: CentroidEstimate | None,
+    lidar: CentroidEstimate | None,
+    cov_camera: Sym6 | None,
+    cov_lidar: Sym6 | None,
+    setup: SensorSetup,
+    params: FusionParams,
+) -> FusedEstimate | None:
+    """:func:`fuse_information` with the covariances as upper triangles ``(xx, xy, xz,
+    yy, yz, zz)`` (Python floats: no numpy call per detection beyond the result's arrays)."""
     if setup is SensorSetup.CAMERA:
         return _single(camera, _CAMERA, 1.0, cov_camera)
     if setup is SensorSetup.LIDAR:
         return _single(lidar, _LIDAR, 0.0, cov_lidar)
-    if camera is not None and camera.distance < params.min_c:
+    x_c = None if camera is None else _xyz(camera.centroid)
+    d_c = 0.0 if x_c is None else _norm(x_c)
+    if camera is not None and d_c < params.min_c:
         camera = None
     if camera is None or cov_camera is None:
         return _single(lidar, _LIDAR, 0.0, cov_lidar)
     if lidar is None or cov_lidar is None:
-        return _single(camera, _CAMERA, 1.0, cov_camera)
-    delta = camera.centroid - lidar.centroid
-    if mahalanobis2(delta, cov_camera + cov_lidar) > params.consistency_chi2:
+        return _single(camera, _CAMERA, 1.0, cov_camera, d_c)
+    assert x_c is not None
+    x_l = _xyz(lidar.centroid)
+    dx, dy, dz = x_c[0] - x_l[0], x_c[1] - x_l[1], x_c[2] - x_l[2]
+    M = sym_inverse(*sym_add(cov_camera, cov_lidar))  # None: not positive definite
+    if M is None:
+        m2 = mahalanobis2(np.array((dx, dy, dz)), sym3(sym_add(cov_camera, cov_lidar)))
+    else:
+        m2 = quadratic(M, dx, dy, dz)
+    if m2 > params.consistency_chi2:
         # one of them took in something else: within its range the camera (dense depth,
         # its own nearest cluster; the lidar's few points in a mask are the ones that
         # fall on the wall behind), beyond it the nearer of the two
-        if camera.distance <= params.max_c or camera.distance <= lidar.distance:
-            return _single(camera, _CAMERA, 1.0, cov_camera)
+        if d_c <= params.max_c or d_c <= _norm(x_l):
+            return _single(camera, _CAMERA, 1.0, cov_camera, d_c)
         return _single(lidar, _LIDAR, 0.0, cov_lidar)
-    x, P = information_fusion(camera.centroid, cov_camera, lidar.centroid, cov_lidar)
-    tc, tl = float(np.trace(cov_camera)), float(np.trace(cov_lidar))
+    if M is None:
+        xa, Pa = information_fusion(
+            camera.centroid, sym3(cov_camera), lidar.centroid, sym3(cov_lidar)
+        )
+        x, P = _xyz(xa), upper(Pa)
+    else:
+        x, P = information_fusion6(x_c, cov_camera, x_l, cov_lidar, M)
+    tc = cov_camera[0] + cov_camera[3] + cov_camera[5]
+    tl = cov_lidar[0] + cov_lidar[3] + cov_lidar[5]
     w = tl / (tc + tl) if tc + tl > 0 else 0.5
     radius = w * camera.radius + (1.0 - w) * lidar.radius
     cross = w * camera.cross_radius + (1.0 - w) * lidar.cross_radius
-    return FusedEstimate(x, radius, camera.distance, _BOTH, w, cross, P)
+    return FusedEstimate(np.array(x), radius, d_c, _BOTH, w, cross, sym3(P))
 
 
 def surface_shift(estimate: FusedEstimate, params: FusionParams) -> float:
@@ -154,7 +215,8 @@ def consistent(
     """
     if camera is None or lidar is None or params.consistency_gate is None:
         return True
-    d = float(np.linalg.norm(camera.centroid - lidar.centroid))
+    c, li = _xyz(camera.centroid), _xyz(lidar.centroid)
+    d = _norm((c[0] - li[0], c[1] - li[1], c[2] - li[2]))
     return d <= params.consistency_gate + max(camera.radius, lidar.radius)
 
 
@@ -162,10 +224,18 @@ def _single(
     est: CentroidEstimate | None,
     sensors: frozenset[Sensor],
     weight: float,
-    covariance: FloatArray | None = None,
+    covariance: Sym6 | None = None,
+    distance: float | None = None,
 ) -> FusedEstimate | None:
+    """``est`` alone; ``distance``: its centroid's norm when already known."""
     if est is None:
         return None
     return FusedEstimate(
-        est.centroid, est.radius, est.distance, sensors, weight, est.cross_radius, covariance
+        est.centroid,
+        est.radius,
+        _norm(_xyz(est.centroid)) if distance is None else distance,
+        sensors,
+        weight,
+        est.cross_radius,
+        None if covariance is None else sym3(covariance),
     )

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 from artmap.core.merge import merge_class_conflicts, merge_overlapping
 from artmap.core.params import ManagerParams
 from artmap.core.spatial_hash import SpatialHash
-from artmap.core.tracks import ArtifactTrack, _upper, _xyz
+from artmap.core.tracks import ArtifactTrack, _Sym6, _upper, _xyz
 from artmap.core.types import Artifact, Observation
 
 log = logging.getLogger(__name__)
@@ -95,13 +95,18 @@ class ArtifactsManager:
     def _associate(self, obs: Observation) -> ArtifactTrack | None:
         return self._nearest(obs, *_xyz(obs.position))
 
-    def _nearest(self, obs: Observation, px: float, py: float, pz: float) -> ArtifactTrack | None:
-        """The nearest same-class track within its association radius (the candidates loop inlined)."""
+    def _nearest(
+        self, obs: Observation, px: float, py: float, pz: float, c6: _Sym6 | None = None
+    ) -> ArtifactTrack | None:
+        """The nearest same-class track within its association radius (the candidates loop
+        inlined); ``c6``: the upper triangle of ``obs.covariance`` when already known."""
         grid = self._index.grid(obs.class_name)
         if not grid:
             return None
         if obs.covariance is not None and self.params.association == "mahalanobis":
-            return self._nearest_mahalanobis(obs, grid, px, py, pz)
+            if c6 is None:
+                c6 = _upper(obs.covariance)
+            return self._nearest_mahalanobis(obs, c6, px, py, pz)
         inv = self._index._inv
         fx, fy, fz = px * inv, py * inv, pz * inv
         ix, iy, iz = math.floor(fx), math.floor(fy), math.floor(fz)
@@ -134,7 +139,7 @@ class ArtifactsManager:
     def _nearest_mahalanobis(
         self,
         obs: Observation,
-        grid: dict[tuple[int, int, int], list[ArtifactTrack]],
+        c: _Sym6,
         px: float,
         py: float,
         pz: float,
@@ -150,8 +155,6 @@ class ArtifactsManager:
         r_min2 = params.min_association_radius**2
         r_max, r_max2 = params.max_association_radius, params.max_association_radius**2
         chi2 = params.gate_chi2
-        assert obs.covariance is not None
-        c = _upper(obs.covariance)
         r_obs = obs.radius if params.use_observation_radius else -math.inf
         best: ArtifactTrack | None = None
         best_m = math.inf
@@ -196,7 +199,8 @@ class ArtifactsManager:
                 if obs.stamp > self._now:
                     self._now = obs.stamp
                 px, py, pz = _xyz(obs.position)
-                track = self._nearest(obs, px, py, pz)
+                c6 = None if obs.covariance is None else _upper(obs.covariance)
+                track = self._nearest(obs, px, py, pz, c6)
                 if track is None and obs.partial:
                     stats.partial_skipped += 1  # a partial view never starts an artifact
                     ids.append(-1)
@@ -215,7 +219,7 @@ class ArtifactsManager:
                     temporary[track.id] = track
                     stats.created += 1
                 else:
-                    track._add(obs, px, py, pz)
+                    track._add(obs, px, py, pz, c6)
                     index.moved(track)
                     stats.associated += 1
                     if not track.stable:

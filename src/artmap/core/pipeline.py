@@ -30,22 +30,29 @@ from artmap.core.fusion import (
     FusedEstimate,
     consistent,
     fuse,
-    fuse_information,
+    fuse_information6,
     surface_shift,
 )
 from artmap.core.geometry import (
     base_from_camera,
-    level_rotation,
-    surface_corrected,
-    transform_point,
-    view_angle,
+    wrap_angle,
 )
 from artmap.core.manager import ArtifactsManager
 from artmap.core.occupancy import OccupancyMap
-from artmap.core.params import MapperParams
+from artmap.core.params import MapperParams, UncertaintyParams
 from artmap.core.static_map import Background, NoStaticMap, StaticMap
 from artmap.core.types import Artifact, Detection, Frame, Observation, SensorSetup
-from artmap.core.uncertainty import camera_covariance, lidar_covariance, pose_covariance
+from artmap.core.uncertainty import (
+    Mat9,
+    PoseNoise,
+    Vec3,
+    camera_covariance6,
+    congruence,
+    lidar_covariance6,
+    sym3,
+    sym_add,
+    upper,
+)
 from artmap.errors import InputError
 
 log = logging.getLogger(__name__)
@@ -87,6 +94,111 @@ def _touches_border(mask: np.ndarray, margin: int) -> bool:
     )
 
 
+def _vec3(v: np.ndarray) -> Vec3:
+    x, y, z = v.tolist()
+    return x, y, z
+
+
+def _mat9(M: np.ndarray) -> Mat9:
+    """A (3, 3) block as nine Python floats, row-major."""
+    (a, b, c), (d, e, f), (g, h, i) = M.tolist()
+    return a, b, c, d, e, f, g, h, i
+
+
+def _extents(est: CentroidEstimate) -> Vec3 | None:
+    return None if est.extents is None else _vec3(np.asarray(est.extents, dtype=np.float64))
+
+
+def _apply(R: Mat9, t: Vec3, v: Vec3) -> Vec3:
+    """``R v + t``."""
+    x, y, z = v
+    return (
+        R[0] * x + R[1] * y + R[2] * z + t[0],
+        R[3] * x + R[4] * y + R[5] * z + t[1],
+        R[6] * x + R[7] * y + R[8] * z + t[2],
+    )
+
+
+def _surface_corrected(c: Vec3, shift: float, L: Mat9) -> Vec3:
+    """:func:`artmap.core.geometry.surface_corrected` with ``level`` on Python floats."""
+    x, y, z = _apply(L, (0.0, 0.0, 0.0), c)
+    n = math.hypot(x, z)
+    if n >= 1e-9:
+        s = shift / n
+        x, z = x * (1.0 + s), z * (1.0 + s)
+    return (
+        L[0] * x + L[3] * y + L[6] * z,
+        L[1] * x + L[4] * y + L[7] * z,
+        L[2] * x + L[5] * y + L[8] * z,
+    )
+
+
+def _level_rotation(up: Vec3) -> Mat9:
+    """:func:`artmap.core.geometry.level_rotation` on Python floats, bit for bit (the same
+    operations in the same order as its numpy calls; ``tests/core/test_pipeline_fast.py``)."""
+    n = math.sqrt(up[0] * up[0] + up[1] * up[1] + up[2] * up[2])
+    y0, y1, y2 = -up[0] / n, -up[1] / n, -up[2] / n
+    z0, z1, z2 = 0.0 - y2 * y0, 0.0 - y2 * y1, 1.0 - y2 * y2
+    m = math.sqrt(z0 * z0 + z1 * z1 + z2 * z2)
+    if m < 1e-6:  # looking along the up axis: keep the camera's x instead
+        x0, x1, x2 = 1.0 - y0 * y0, 0.0 - y0 * y1, 0.0 - y0 * y2
+        k = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+        x0, x1, x2 = x0 / k, x1 / k, x2 / k
+        return (x0, x1, x2, y0, y1, y2, x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0)
+    z0, z1, z2 = z0 / m, z1 / m, z2 / m
+    return (y1 * z2 - y2 * z1, y2 * z0 - y0 * z2, y0 * z1 - y1 * z0, y0, y1, y2, z0, z1, z2)
+
+
+def _without_ground(projection: LidarProjection) -> LidarProjection:
+    """``projection.without_ground()``, the same arrays: indexing by ``np.flatnonzero``
+    and ``take`` is several times faster than a boolean mask on an (M, 3) array."""
+    ground = projection.ground
+    if ground is None or not ground.any():
+        return projection
+    keep = np.flatnonzero(~ground)
+    return LidarProjection(
+        projection.points_camera.take(keep, axis=0), projection.pixels.take(keep)
+    )
+
+
+class _View:
+    """One frame's poses as Python floats, for its observations: the camera pose (R, t),
+    the level rotation ``L``, the robot base (view angle, Eq. 6) and the pose noise."""
+
+    __slots__ = ("L", "R", "Rb", "pose", "t", "t_inv", "yaw")
+
+    def __init__(
+        self,
+        T_map_camera: np.ndarray,
+        T_map_base: np.ndarray,
+        level: Mat9,
+        params: UncertaintyParams,
+        pose_covariance: np.ndarray | None,
+    ) -> None:
+        (r0, r1, r2, tx), (r3, r4, r5, ty), (r6, r7, r8, tz), _ = T_map_camera.tolist()
+        self.R: Mat9 = (r0, r1, r2, r3, r4, r5, r6, r7, r8)
+        self.t: Vec3 = (tx, ty, tz)
+        self.L = level
+        (b0, b1, b2, bx), (b3, b4, b5, by), (b6, b7, b8, bz), _ = T_map_base.tolist()
+        self.Rb: Mat9 = (b0, b1, b2, b3, b4, b5, b6, b7, b8)
+        #: -R_b^T t_b: the base frame's origin term of the inverse pose
+        self.t_inv: Vec3 = (
+            -(b0 * bx + b3 * by + b6 * bz),
+            -(b1 * bx + b4 * by + b7 * bz),
+            -(b2 * bx + b5 * by + b8 * bz),
+        )
+        self.yaw = math.atan2(b3, b0)
+        self.pose = PoseNoise(T_map_base, params, pose_covariance)
+
+    def view_angle(self, p: Vec3) -> float:
+        """:func:`artmap.core.geometry.view_angle` of a map-frame position."""
+        R, t = self.Rb, self.t_inv
+        x, y, z = p
+        bx = R[0] * x + R[3] * y + R[6] * z + t[0]
+        by = R[1] * x + R[4] * y + R[7] * z + t[1]
+        return wrap_angle(self.yaw + math.atan2(by, bx))
+
+
 class ArtifactsMapper:
     """Turns frames + detections into observations and maintains the artifact buffers.
 
@@ -116,6 +228,8 @@ class ArtifactsMapper:
         self.extrinsic: ExtrinsicRefiner = make_refiner(
             self.params.lidar.extrinsic_refinement, self._uses_camera and self._uses_lidar
         )
+        up_map = np.asarray(self.params.map_up, dtype=np.float64)
+        self._up_map = up_map / np.linalg.norm(up_map)
         if self.params.manager.stabilizer == "thread":
             self.manager.start()
 
@@ -140,12 +254,30 @@ class ArtifactsMapper:
         self.last_outcomes = outcomes
         checked = self._checked(frame, detections, on_error, outcomes)
         wanted = self._wanted(checked, outcomes)
-        depth = frame.depth_metres() if self._uses_camera else None
         up = self._up_in_camera(frame)
-        level = level_rotation(up)  # the horizontal of this view (a tilted camera's too)
         projection = self._lidar_projection(frame, up)
         projection = self._on_static_map(projection, frame)
-        objects = projection.without_ground()
+        observations = self._observe(frame, wanted, up, projection, outcomes) if wanted else []
+        self.stats.observations += len(observations)
+        self.manager.update(observations)
+        if self.params.manager.stabilizer == "inline":
+            self.manager.stabilize()
+        return observations
+
+    def _observe(
+        self,
+        frame: Frame,
+        wanted: list[tuple[int, Detection]],
+        up: np.ndarray,
+        projection: LidarProjection,
+        outcomes: list[str],
+    ) -> list[Observation]:
+        """The observations of the detections ``wanted`` (non-empty) on ``frame``."""
+        depth = frame.depth_metres() if self._uses_camera else None
+        # the horizontal of this view (a tilted camera's too)
+        L = _level_rotation(_vec3(up))
+        level = np.array(L).reshape(3, 3)
+        objects = _without_ground(projection)
         T_map_base = (
             frame.T_map_base
             if frame.T_map_base is not None
@@ -154,6 +286,9 @@ class ArtifactsMapper:
         observations = []
         margin = self.params.border_margin_px
         own = exclusive_lidar_points(objects, [d.mask for _, d in wanted], self.params.lidar)
+        view = _View(
+            frame.T_map_camera, T_map_base, L, self.params.uncertainty, frame.pose_covariance
+        )
         for (i, det), visible in zip(wanted, own, strict=True):
             partial = margin > 0 and _touches_border(det.mask, margin)
             if partial and self.params.truncated_views == "drop":
@@ -183,13 +318,7 @@ class ArtifactsMapper:
                 outcomes[i] = "no_estimate"
                 continue
             outcomes[i] = "observation"
-            observations.append(
-                self._observation(frame, det, fused, (x_c, x_l), T_map_base, level, partial, i)
-            )
-        self.stats.observations += len(observations)
-        self.manager.update(observations)
-        if self.params.manager.stabilizer == "inline":
-            self.manager.stabilize()
+            observations.append(self._observation(frame, det, fused, (x_c, x_l), view, partial, i))
         return observations
 
     # ------------------------------------------------------------------ steps
@@ -203,21 +332,21 @@ class ArtifactsMapper:
         cov_c = (
             None
             if x_c is None
-            else camera_covariance(x_c.centroid, x_c.extents, frame.intrinsics.fx, u)
+            else camera_covariance6(_vec3(x_c.centroid), _extents(x_c), frame.intrinsics.fx, u)
         )
-        cov_l = None if x_l is None else lidar_covariance(x_l.centroid, x_l.extents, u)
+        cov_l = None if x_l is None else lidar_covariance6(_vec3(x_l.centroid), _extents(x_l), u)
         fusion = self.params.fusion
         if fusion.mode == "information":
-            return fuse_information(x_c, x_l, cov_c, cov_l, self.params.sensors, fusion)
+            return fuse_information6(x_c, x_l, cov_c, cov_l, self.params.sensors, fusion)
         fused = fuse(x_c, x_l, self.params.sensors, fusion)
         if fused is None:
             return None
         xi = fused.weight
         cov = np.zeros((3, 3))
         if xi > 0 and cov_c is not None:
-            cov += xi * xi * cov_c
+            cov += xi * xi * sym3(cov_c)
         if xi < 1 and cov_l is not None:
-            cov += (1.0 - xi) ** 2 * cov_l
+            cov += (1.0 - xi) ** 2 * sym3(cov_l)
         return replace(fused, covariance=cov)
 
     def _checked(
@@ -296,9 +425,7 @@ class ArtifactsMapper:
     def _up_in_camera(self, frame: Frame) -> np.ndarray:
         """The map's up axis in the camera optical frame; warns once when the camera's
         optical y axis (down for a level camera) is far from -up."""
-        up_map = np.asarray(self.params.map_up, dtype=np.float64)
-        up_map = up_map / np.linalg.norm(up_map)
-        up = frame.T_map_camera[:3, :3].T @ up_map
+        up = frame.T_map_camera[:3, :3].T @ self._up_map
         if not self._warned_up and up[1] > -0.866:  # optical y more than 30 deg from -up
             self._warned_up = True
             log.warning(
@@ -325,39 +452,45 @@ class ArtifactsMapper:
         det: Detection,
         fused: FusedEstimate,
         estimates: tuple[CentroidEstimate | None, CentroidEstimate | None],
-        T_map_base: np.ndarray,
-        level: np.ndarray,
+        view: _View,
         partial: bool = False,
         detection_index: int = -1,
     ) -> Observation:
-        """The observation (map frame) of one fused estimate; ``estimates``: (X_C, X_L)."""
+        """The observation (map frame) of one fused estimate; ``estimates``: (X_C, X_L).
+
+        On Python floats (a few detections per frame: numpy's per-call overhead on
+        3-vectors would be most of the cost), with the frame's poses from ``view``.
+        """
         x_c, x_l = estimates
-        T = frame.T_map_camera
-        centroid = fused.centroid
+        centroid = _vec3(fused.centroid)
         if self.params.fusion.surface_offset > 0:
             shift = surface_shift(fused, self.params.fusion)
-            centroid = surface_corrected(centroid, shift, level)
-        position = transform_point(T, centroid)
+            centroid = _surface_corrected(centroid, shift, view.L)
+        position = _apply(view.R, view.t, centroid)
         covariance = None
         if fused.covariance is not None:
-            R = T[:3, :3]
             u = self.params.uncertainty
-            covariance = (
-                R @ fused.covariance @ R.T
-                + pose_covariance(position, T_map_base, u, frame.pose_covariance)
-                + np.eye(3) * (u.shape_fraction * fused.radius) ** 2
+            s2 = (u.shape_fraction * fused.radius) ** 2
+            a, b, c, d, e, f = sym_add(
+                congruence(view.R, upper(fused.covariance)), view.pose.at(position)
             )
+            a, d, f = a + s2, d + s2, f + s2
+            covariance = np.array([[a, b, c], [b, d, e], [c, e, f]])
         return Observation(
             class_name=det.class_name,
-            position=position,
+            position=np.array(position),
             radius=fused.radius,
-            view_angle=view_angle(T_map_base, position),
+            view_angle=view.view_angle(position),
             sensors=fused.sensors,
             distance=fused.distance,
             stamp=frame.stamp,
             score=det.score,
-            camera_centroid=None if x_c is None else transform_point(T, x_c.centroid),
-            lidar_centroid=None if x_l is None else transform_point(T, x_l.centroid),
+            camera_centroid=None
+            if x_c is None
+            else np.array(_apply(view.R, view.t, _vec3(x_c.centroid))),
+            lidar_centroid=None
+            if x_l is None
+            else np.array(_apply(view.R, view.t, _vec3(x_l.centroid))),
             partial=partial,
             detection_index=detection_index,
             covariance=covariance,

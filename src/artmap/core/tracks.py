@@ -22,6 +22,8 @@ import numpy as np
 
 from artmap.core.params import ManagerParams
 from artmap.core.types import Artifact, Observation
+from artmap.core.uncertainty import sym_inverse as _sym_inverse
+from artmap.core.uncertainty import upper as _upper
 
 #: co-visibility memory: each artifact keeps the stamps of (at least) its most recent
 #: ``COVISIBILITY_STAMPS`` observations (at most twice that), so memory stays flat on long
@@ -143,7 +145,11 @@ class ArtifactTrack:
         """Push one observation and recompute mu (Eq. 7), sigma (Eq. 8), mean radius and angle."""
         self._add(obs, *_xyz(obs.position))
 
-    def _add(self, obs: Observation, px: float, py: float, pz: float) -> None:
+    def _add(
+        self, obs: Observation, px: float, py: float, pz: float, S6: _Sym6 | None = None
+    ) -> None:
+        """:meth:`add` with the position as floats and, when known, the covariance's upper
+        triangle ``S6`` (the manager has it from the association)."""
         a = float(obs.view_angle)
         window = self.window
         if len(window) >= self.size:
@@ -154,7 +160,8 @@ class ArtifactTrack:
             self.max_distance = obs.distance
         stamp = obs.stamp
         self.stamps.add(stamp)
-        self._cap_stamps()
+        if COVISIBILITY_STAMPS is not None and len(self.stamps) > 2 * COVISIBILITY_STAMPS:
+            self._cap_stamps()
         if stamp > self.last_seen:
             self.last_seen = stamp
         if stamp < self.first_seen:
@@ -183,14 +190,14 @@ class ArtifactTrack:
         elif self.radius_stat == "max":
             self.radius = max(w[3] for w in window)
         else:  # upper quartile: the fuller views, robust to one or two noisy ones
-            radii = sorted(w[3] for w in window)
+            radii = sorted([w[3] for w in window])
             self.radius = radii[(3 * (n - 1)) // 4]
         self.variance = var / n
         self.view_angle = math.atan2(ss, sc)
         if self.info_window is not None:
-            self._information_mean(obs)
+            self._information_mean(obs, S6)
 
-    def _information_mean(self, obs: Observation) -> None:
+    def _information_mean(self, obs: Observation, S6: _Sym6 | None = None) -> None:
         """The precision-weighted mean of the window and its standard error.
 
         ``mu = sum w_i x_i / sum w_i`` with ``w_i = 3 / tr S_i`` (``S_i`` observation i's
@@ -211,7 +218,8 @@ class ArtifactTrack:
             return
         # pure Python over the short window: several times faster than numpy's per-call
         # overhead on (10, 3, 3) arrays (benchmarks/bench_manager.py)
-        S6 = _upper(obs.covariance)
+        if S6 is None:
+            S6 = _upper(obs.covariance)
         if len(info) >= self.size:
             del info[0]
         info.append((3.0 / max(S6[0] + S6[3] + S6[5], 1e-12), S6, _sym_inverse(*S6)))
@@ -299,29 +307,6 @@ class ArtifactTrack:
             stable=self.stable,
             sensor_counts=dict(self.sensor_counts),
         )
-
-
-def _upper(C: object) -> _Sym6:
-    """The upper triangle ``(xx, xy, xz, yy, yz, zz)`` of a (3, 3) matrix as Python floats."""
-    v = np.asarray(C, dtype=np.float64).ravel().tolist()
-    return v[0], v[1], v[2], v[4], v[5], v[8]
-
-
-def _sym_inverse(a: float, b: float, c: float, d: float, e: float, f: float) -> _Sym6 | None:
-    """The inverse of the symmetric ``[[a, b, c], [b, d, e], [c, e, f]]`` as its upper
-    triangle (the adjugate over the determinant); None unless positive definite."""
-    A, B, C = d * f - e * e, c * e - b * f, b * e - c * d
-    det = a * A + b * B + c * C
-    if not (det > 0.0 and a > 0.0 and a * d - b * b > 0.0):
-        return None
-    return (
-        A / det,
-        B / det,
-        C / det,
-        (a * f - c * c) / det,
-        (b * c - a * e) / det,
-        (a * d - b * b) / det,
-    )
 
 
 def circular_mean_weighted(angles: tuple[float, ...], weights: tuple[float, ...]) -> float:
