@@ -4,13 +4,19 @@ Prints, for a recording made by ``artmap simulate --bag`` (the ``instance-ids``
 segmenter, so no network is timed):
 
 1. end to end: ``artmap map REC --segmenter instance-ids --no-markers -o TMP`` run as a
-   subprocess ``--repeat`` times: wall time, CPU time (user + sys of the child, all its
-   threads), peak RSS, frames per second and x realtime (robot time / wall time), and the
-   load average before each run (the wall figures mean something only when it is low);
+   subprocess ``--repeat`` times, interleaved, with the recording read in a second process
+   (``--prefetch-process``), without (``--no-prefetch-process``) and, with ``--against
+   SRC``, another tree's ``src`` as it runs by default: wall time, CPU time (user + sys of
+   the child, all its threads and its reading process), each process' own CPU (the
+   reader's from ``run.json``), the critical path (the larger of the two: what bounds the
+   wall time on 2 idle cores), peak RSS, x realtime (robot time / wall time, and / the
+   critical path), the load average before each run (the wall figures mean something only
+   when it is low), and whether the maps are the same;
 2. start-up: the same command until its first frame is mapped (a wrapper exits the child
    right after the first ``RunLoop.step``), the whole ``--max-frames 1`` command, and
    ``artmap --help``, each as medians of ``--repeat`` runs (warm numba cache);
-3. where the time goes: the run in this process with every stage wrapped (main-thread
+3. where the time goes: the run in this process, in one process (``prefetch_process=False``)
+   with every stage wrapped (main-thread
    CPU time per stage; the reader thread's own work shows as process CPU beyond the
    main thread's): reading (the MCAP reader, CDR deserialisation separately), frame
    assembly (TF lookups, depth / lidar / id image decoding), the segmenter, estimation
@@ -22,12 +28,14 @@ segmenter, so no network is timed):
    medians (the manager's share printed beside it).
 
 Run: ``python benchmarks/bench_pipeline.py office.mcap`` (``--skip-e2e`` for the in-process
-parts only, ``--sizes 100,10000`` for fewer sizes).
+parts only, ``--only-e2e`` for the end-to-end runs and start-up only, ``--sizes 100,10000`` for
+fewer sizes, ``--against /tmp/before/src`` to compare with another tree).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import statistics
 import subprocess
@@ -55,10 +63,11 @@ FIRST_FRAME = (
 )
 
 
-def child(cmd: list[str]) -> tuple[float, float, float]:
-    """Run ``cmd``: (wall [s], CPU user + sys [s], peak RSS [MB]) of that child alone."""
+def child(cmd: list[str], env: dict[str, str] | None = None) -> tuple[float, float, float]:
+    """Run ``cmd``: (wall [s], CPU user + sys [s], peak RSS [MB]) of that child (its CPU
+    includes the processes it started and waited for: the recording's reading process)."""
     t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
     proc.returncode = os.waitstatus_to_exitcode(status)
@@ -80,28 +89,72 @@ def recording_facts(path: Path) -> tuple[int, float]:
         r.close()
 
 
-def end_to_end(path: Path, repeat: int) -> None:
+def variants(against: str | None) -> dict[str, tuple[list[str], dict[str, str] | None]]:
+    """The runs compared: this tree with the reading process and without it, and
+    ``--against SRC`` (another tree's ``src``, on PYTHONPATH) as it runs by default."""
+    out: dict[str, tuple[list[str], dict[str, str] | None]] = {
+        "two processes": (["--prefetch-process"], None),
+        "one process": (["--no-prefetch-process"], None),
+    }
+    if against:
+        out[f"against {against}"] = ([], {**os.environ, "PYTHONPATH": against})
+    return out
+
+
+def _reader_cpu(out: str) -> float:
+    """The reading process' CPU time [s] from ``run.json`` (0: read in the main process)."""
+    try:
+        info = json.loads(Path(out, "run.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return 0.0
+    return float(info.get("reader_process_cpu_s") or 0.0)
+
+
+def end_to_end(path: Path, repeat: int, against: str | None = None) -> None:
     images, robot_s = recording_facts(path)
     print(f"\n## end to end: {path} ({images} images, {robot_s:.1f} s of robot time, "
           f"{path.stat().st_size / 1e9:.2f} GB)")  # fmt: skip
-    rows = []
+    print("CPU: user + sys of the command and its reading process; main / reader: each "
+          "process' own (the reader's from run.json); critical path: the larger of the two, "
+          "what bounds the wall time on 2 idle cores")  # fmt: skip
+    runs = variants(against)
+    rows: dict[str, list[tuple[float, float, float, float]]] = defaultdict(list)
     with tempfile.TemporaryDirectory() as tmp:
         cmd = [*ARTMAP, "map", str(path), "--segmenter", "instance-ids", "--no-markers"]
-        child([*cmd, "-o", f"{tmp}/warm", "--max-frames", "2"])  # numba cache warm
-        for k in range(repeat):
-            load = os.getloadavg()[0]
-            wall, cpu, rss = child([*cmd, "-o", f"{tmp}/run{k}"])
-            rows.append((wall, cpu, rss))
-            print(f"run {k}: wall {wall:.2f} s, CPU {cpu:.2f} s, peak RSS {rss:.0f} MB "
-                  f"(load before: {load:.2f})")  # fmt: skip
-        wall = statistics.median(r[0] for r in rows)
-        cpu = statistics.median(r[1] for r in rows)
-        print(f"median: wall {wall:.2f} s = {images / wall:.0f} frames/s = "
-              f"{robot_s / wall:.1f}x realtime; CPU {cpu:.2f} s ({robot_s / cpu:.1f}x "
-              f"realtime per CPU second); peak RSS {max(r[2] for r in rows):.0f} MB")  # fmt: skip
+        for flags, env in runs.values():  # numba cache warm for every tree
+            child([*cmd, *flags, "-o", f"{tmp}/warm", "--max-frames", "2"], env)
+        for k in range(repeat):  # interleaved
+            for v, (name, (flags, env)) in enumerate(runs.items()):
+                load = os.getloadavg()[0]
+                out = f"{tmp}/run{k}-{v}"
+                wall, cpu, rss = child([*cmd, *flags, "-o", out], env)
+                reader = _reader_cpu(out)
+                rows[name].append((wall, cpu, rss, reader))
+                print(f"run {k} {name:>16s}: wall {wall:.2f} s, CPU {cpu:.2f} s (main "
+                      f"{cpu - reader:.2f}, reader {reader:.2f}), peak RSS {rss:.0f} MB "
+                      f"(load before: {load:.2f})")  # fmt: skip
+            same = {_map_text(f"{tmp}/run{k}-{v}") for v in range(len(runs))}
+            print(f"run {k}: the maps are {'the same' if len(same) == 1 else 'DIFFERENT'}")
+        for name, got in rows.items():
+            wall = statistics.median(r[0] for r in got)
+            cpu = statistics.median(r[1] for r in got)
+            main = statistics.median(r[1] - r[3] for r in got)
+            reader = statistics.median(r[3] for r in got)
+            crit = max(main, reader)
+            print(f"median {name:>16s}: wall {wall:.2f} s = {robot_s / wall:.1f}x realtime; CPU "
+                  f"{cpu:.2f} s, main {main:.2f} s, reader {reader:.2f} s; critical path "
+                  f"{crit:.2f} s = {robot_s / crit:.1f}x realtime; peak RSS "
+                  f"{max(r[2] for r in got):.0f} MB")  # fmt: skip
+        best = min(statistics.median(r[0] for r in got) for got in rows.values())
         print(f"target >= 50x realtime on 2 cores (wall <= {robot_s / 50:.2f} s): "
-              f"{'met' if robot_s / wall >= 50 else 'missed'}")  # fmt: skip
+              f"{'met' if robot_s / best >= 50 else 'missed'} (wall, at this load)")  # fmt: skip
         startup(path, tmp, repeat)
+
+
+def _map_text(out: str) -> str:
+    """The map file but its wall-clock stamps."""
+    text = Path(out, "artifacts.yaml").read_text(encoding="utf-8").splitlines()
+    return "\n".join(t for t in text if not t.lstrip().startswith(("created:", "session:")))
 
 
 def startup(path: Path, tmp: str, repeat: int) -> None:
@@ -170,8 +223,10 @@ class Stages:
                 self.wall[self._stack[-1]] -= dt  # the outer stage's own time only
 
 
-def stage_split(path: Path) -> None:
-    """The run in this process, every stage wrapped; prints the split."""
+def stage_split(path: Path, two: bool = False) -> None:
+    """The run in this process, every stage wrapped; prints the split. ``two``: with the
+    reading process (the split is then this, the mapping, process's; the reader's CPU
+    beside it)."""
     import threading
 
     from rosbags.highlevel import AnyReader
@@ -180,10 +235,12 @@ def stage_split(path: Path) -> None:
     from artmap.core.manager import ArtifactsManager
     from artmap.io.recording import map_recording
     from artmap.io.recording.assemble import FrameBuilder
+    from artmap.io.recording.prefetch import ProcessSource
     from artmap.io.recording.readers import RosbagsReader
     from artmap.perception.instance_ids import InstanceIdSegmenter
 
     s = Stages()
+    s.wrap_generator(ProcessSource, "__iter__", "hand-over from the reading process")
     s.wrap_generator(RosbagsReader, "messages", "reading (MCAP, main thread)")
     s.wrap(AnyReader, "deserialize", "CDR deserialisation")
     s.wrap(FrameBuilder, "build", "frame assembly (TF, decoding)")
@@ -196,14 +253,17 @@ def stage_split(path: Path) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         t0, c0, m0 = time.perf_counter(), time.process_time(), time.thread_time()
         res = map_recording(path, mapper=mapper, segmenter=InstanceIdSegmenter(),
-                            out_map=Path(tmp) / "a.yaml")  # fmt: skip
+                            out_map=Path(tmp) / "a.yaml", prefetch_process=two)  # fmt: skip
         total, cpu, main = (
             time.perf_counter() - t0,
             time.process_time() - c0,
             time.thread_time() - m0,
         )
-    print(f"\n## where the time goes (one run in this process, {res.progress.processed} frames, "
+    how = "the mapping process of a two-process run" if two else "one run in this process"
+    print(f"\n## where the time goes ({how}, {res.progress.processed} frames, "
           f"{len(res.artifacts)} artifacts)")  # fmt: skip
+    if two:
+        print(f"the reading process: {res.reader_process_cpu_s:.2f} s CPU")
     for stage, wall in sorted(s.wall.items(), key=lambda kv: -kv[1]):
         print(f"{stage:40s} {wall:6.2f} s  {1e3 * wall / res.progress.processed:6.2f} ms/frame")
     print(f"{'the rest (run loop, sinks, checkpoints)':40s} {main - sum(s.wall.values()):6.2f} s")
@@ -326,17 +386,21 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=60)
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--skip-e2e", action="store_true", help="only the in-process parts")
-    ap.add_argument("--only", choices=("stages", "overhead"), help=argparse.SUPPRESS)
+    ap.add_argument("--against", metavar="SRC", help="also run another tree's src (PYTHONPATH)")
+    ap.add_argument("--only-e2e", action="store_true", help="only the end-to-end runs")
+    ap.add_argument("--only", choices=("stages", "stages-two", "overhead"), help=argparse.SUPPRESS)
     args = ap.parse_args()
-    if args.only == "stages":
-        return stage_split(args.recording)
+    if args.only in ("stages", "stages-two"):
+        return stage_split(args.recording, two=args.only == "stages-two")
     if args.only == "overhead":
         sizes = [int(s) for s in args.sizes.split(",")]
         return process_overhead(args.recording, sizes, args.frames, args.rounds)
     print(f"{os.cpu_count()} CPUs; load average now {os.getloadavg()[0]:.2f}")
     if not args.skip_e2e:
-        end_to_end(args.recording, args.repeat)
-    for part in ("stages", "overhead"):  # each in a fresh process (no wrappers left over)
+        end_to_end(args.recording, args.repeat, args.against)
+    if args.only_e2e:
+        return
+    for part in ("stages", "stages-two", "overhead"):  # each in a fresh process
         subprocess.run([sys.executable, __file__, *sys.argv[1:], "--only", part], check=True)
 
 
