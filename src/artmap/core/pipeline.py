@@ -405,12 +405,11 @@ class ArtifactsMapper:
         if not self._uses_lidar or frame.lidar_points is None or frame.T_camera_lidar is None:
             return LidarProjection.empty()
         T_camera_lidar = frame.T_camera_lidar
-        if self.extrinsic.wants_frames and frame.depth is not None:
+        depth = frame.depth_metres() if self.extrinsic.wants_frames else None
+        if depth is not None:
             pts = np.asarray(frame.lidar_points, dtype=np.float64)[:, :3]
             self.extrinsic.offer(
-                pts @ T_camera_lidar[:3, :3].T + T_camera_lidar[:3, 3],
-                frame.depth_metres(),
-                frame.intrinsics,
+                pts @ T_camera_lidar[:3, :3].T + T_camera_lidar[:3, 3], depth, frame.intrinsics
             )
         if self.extrinsic.correction is not IDENTITY:
             T_camera_lidar = self.extrinsic.correction @ T_camera_lidar
