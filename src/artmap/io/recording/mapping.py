@@ -305,7 +305,6 @@ def map_recording(
                 f"recording {path} has no sensor_msgs/CameraInfo topic; give the intrinsics "
                 f"in the recording config; it holds:\n{describe_topics(topics)}"
             )
-        _give_static_map(mapper, Path(path), topics, cfg.frames.map)
         if prefetch_process is None:
             from artmap.io.recording.prefetch import prefetch_process_available
 
@@ -579,14 +578,16 @@ def _run(
         from artmap.io.recording.prefetch import ProcessSource
 
         source = ProcessSource(source, segment=want_ids)
-    out = _MarkerOutput(markers_path, cfg.frames.map)
-    markers = _MarkerSink(out, int(cfg.markers_every_s * 1e9))
-    progress = _ProgressSink(source, progress_cb)
-    save = SaveMap(
-        out_map, every_s=cfg.checkpoint_every_s, every_frames=cfg.checkpoint_every_frames,
-        on_checkpoint=markers.out.flush,  # the markers so far reach the disk too
-    )  # fmt: skip
+        source.start()  # reading starts while the static map is read here
     try:
+        _give_static_map(mapper, reader.path, topics, cfg.frames.map)
+        out = _MarkerOutput(markers_path, cfg.frames.map)
+        markers = _MarkerSink(out, int(cfg.markers_every_s * 1e9))
+        progress = _ProgressSink(source, progress_cb)
+        save = SaveMap(
+            out_map, every_s=cfg.checkpoint_every_s, every_frames=cfg.checkpoint_every_frames,
+            on_checkpoint=markers.out.flush,  # the markers so far reach the disk too
+        )  # fmt: skip
         state = run_frames(source, mapper, segmenter=segmenter, sinks=[markers, save, progress])
     finally:
         if prefetch_process:
