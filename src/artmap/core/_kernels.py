@@ -136,25 +136,38 @@ def _radius_counts_sorted(points: np.ndarray, radius: float, cap: int, counts: n
 
 
 @njit(cache=True, nogil=True)
-def _cell_offsets(dy: int, dz: int, reach: int, own: bool) -> np.ndarray:
-    """Key offsets of the cells within ``reach`` cells of a cell in a (., dy, dz) row-major
-    grid (the cell itself first when ``own``, else left out), nearest first: ordered by the
-    smallest possible distance between the two cells, so the early exit comes soonest."""
+def _cell_ranges(dy: int, dz: int, reach: int, own: bool) -> np.ndarray:
+    """(R, 2) key ranges ``[lo, hi)`` (relative to a cell's key) covering the cells within
+    ``reach`` cells of a cell in a (., dy, dz) row-major grid: each column along z is one
+    range of contiguous keys (the cells of a column are contiguous in key space, and so are
+    their points after the counting sort). The own column comes first (the cell itself
+    first when ``own``, else left out), then the other columns nearest first."""
     side = 2 * reach + 1
-    n = side**3 - (0 if own else 1)
-    offs = np.empty(n, dtype=np.int64)
-    near = np.empty(n, dtype=np.int64)
+    n = side * side - 1 + (3 if own else 2)
+    out = np.empty((n, 2), dtype=np.int64)
+    near = np.empty(side * side - 1, dtype=np.int64)
+    cols = np.empty(side * side - 1, dtype=np.int64)
     j = 0
+    if own:
+        out[0, 0], out[0, 1] = 0, 1
+        j = 1
+    out[j, 0], out[j, 1] = -reach, 0
+    out[j + 1, 0], out[j + 1, 1] = 1, reach + 1
+    j += 2
+    m = 0
     for a in range(-reach, reach + 1):
         for b in range(-reach, reach + 1):
-            for c in range(-reach, reach + 1):
-                if own or a != 0 or b != 0 or c != 0:
-                    offs[j] = (a * dy + b) * dz + c
-                    near[j] = max(abs(a) - 1, 0) ** 2 + max(abs(b) - 1, 0) ** 2
-                    near[j] += max(abs(c) - 1, 0) ** 2
-                    near[j] = 4 * near[j] + abs(a) + abs(b) + abs(c)  # ties: faces first
-                    j += 1
-    return offs[np.argsort(near, kind="mergesort")]
+            if a != 0 or b != 0:
+                cols[m] = (a * dy + b) * dz
+                # the smallest possible squared distance between the columns, faces first
+                near[m] = 4 * (max(abs(a) - 1, 0) ** 2 + max(abs(b) - 1, 0) ** 2)
+                near[m] += abs(a) + abs(b)
+                m += 1
+    order = np.argsort(near, kind="mergesort")
+    for t in range(m):
+        c = cols[order[t]]
+        out[j + t, 0], out[j + t, 1] = c - reach, c + reach + 1
+    return out
 
 
 @njit(cache=True, nogil=True)
@@ -239,9 +252,10 @@ def _radius_counts(
     dy, dz = dims[1], dims[2]
     start[: n_cells + 1] = 0
     for i in range(n):
-        cx = np.int64(np.floor((points[i, 0] - mins[0]) * inv)) + pad
-        cy = np.int64(np.floor((points[i, 1] - mins[1]) * inv)) + pad
-        cz = np.int64(np.floor((points[i, 2] - mins[2]) * inv)) + pad
+        # p - min >= 0 (finite): truncation is the floor
+        cx = np.int64((points[i, 0] - mins[0]) * inv) + pad
+        cy = np.int64((points[i, 1] - mins[1]) * inv) + pad
+        cz = np.int64((points[i, 2] - mins[2]) * inv) + pad
         kk = (cx * dy + cy) * dz + cz
         key[i] = kk
         start[kk + 1] += 1
@@ -259,8 +273,8 @@ def _radius_counts(
     for j in range(n_cells, 0, -1):
         start[j] = start[j - 1]
     start[0] = 0
-    offsets = _cell_offsets(dy, dz, pad, not fine)
-    n_off = offsets.shape[0]
+    ranges = _cell_ranges(dy, dz, pad, not fine)
+    n_rng = ranges.shape[0]
     j = 0
     while j < n:  # cell by cell, in cell order: the neighbour cells stay in cache
         kk = key[order[j]]
@@ -272,11 +286,10 @@ def _radius_counts(
                 counts[order[i]] = cap
             j = b
             continue
-        if not (exact or fine):  # fewer points around than the cap: none can pass
-            total = -1
-            for o in range(n_off):
-                nk = kk + offsets[o]
-                total += start[nk + 1] - start[nk]
+        if not exact:  # fewer points around than the cap: none can pass
+            total = own if fine else -1
+            for o in range(n_rng):
+                total += start[kk + ranges[o, 1]] - start[kk + ranges[o, 0]]
             if total < cap:
                 for i in range(a, b):
                     counts[order[i]] = total
@@ -285,11 +298,10 @@ def _radius_counts(
         for i in range(a, b):
             px, py, pz = sp[3 * i], sp[3 * i + 1], sp[3 * i + 2]
             count = own
-            for o in range(n_off):
-                nk = kk + offsets[o]
-                # the whole cell without a branch per point (an unpredictable branch costs
-                # more than the few extra tests), the cap checked after each cell
-                for q in range(start[nk], start[nk + 1]):
+            for o in range(n_rng):
+                # a column of cells without a branch per point (an unpredictable branch
+                # costs more than the few extra tests), the cap checked after each column
+                for q in range(start[kk + ranges[o, 0]], start[kk + ranges[o, 1]]):
                     ddx = sp[3 * q] - px
                     ddy = sp[3 * q + 1] - py
                     ddz = sp[3 * q + 2] - pz
@@ -654,7 +666,11 @@ P_RADIUS = 18
 P_CAP = 19
 N_PARAMS = 20
 
-_KEY_LIMIT = 2.0**62  # voxel grids with more cells take the sorted path
+# The voxel hash packs a voxel's key and id into one int64 (``key << _VID_BITS | id``, -1:
+# empty): one load per probe. Grids with more cells than ``_KEY_LIMIT`` (or more voxels
+# than ids) take the sorted path.
+_VID_BITS = 23
+_KEY_LIMIT = 2.0 ** (63 - _VID_BITS)
 
 
 @njit(cache=True, nogil=True)
@@ -705,16 +721,16 @@ def camera_work_sizes(n: int, n_bins: int) -> tuple[int, int, int]:
 
     ``T`` is the power of two >= n (at least 2048) and ``V = T / 2`` the most voxels the
     buffers hold (a cloud with more, i.e. under 2 points a voxel: a far, noisy one, takes
-    the sorted path with buffers of its own). The table holds the voxel hash (``2 T``:
-    keys, all -1 between calls, then voxel ids); the float64 buffer the back-projected
+    the sorted path with buffers of its own). The table holds the voxel hash (``T``: packed
+    keys and ids, all -1 between calls); the float64 buffer the back-projected
     points (3n, later the radius search's sorted copy) then the voxel sums / centroids
     (3V); the int64 buffer the voxel counts, slots and keys (3V, reused by the radius
     search), the neighbour counts (V), then the radius grid's cell table (4n + 65537, at
-    least ``n_bins``: the depth histogram before it). 100-140 bytes a pixel in all.
+    least ``n_bins``: the depth histogram before it). 90-130 bytes a pixel in all.
     """
     t = 1 << max(11, int(n - 1).bit_length())
     v = t // 2
-    return 2 * t, 4 * v + 4 * n + max(65537, n_bins), 3 * n + 3 * v
+    return t, 4 * v + 4 * n + max(65537, n_bins), 3 * n + 3 * v
 
 
 @njit(cache=True, nogil=True)
@@ -754,7 +770,7 @@ def camera_cloud_stats(
         n_set: number of nonzero mask pixels; ``px_lo``, ``px_hi``: a span of pixels
             holding all of them, ``px_lo`` a multiple of 8 (:func:`count_set`).
         table, ws64, wsf: work buffers of :func:`camera_work_sizes` (n_set) elements or
-            more; the first half of ``table`` must be -1 (it is left that way).
+            more; ``table`` must be all -1 (it is left that way).
         out: (N_STATS,) float64, filled with ``[n_valid, n_kept, sum xyz, min xyz, max xyz,
             level min xyz, level max xyz]`` (:func:`_stats`); ``n_kept`` is 0 when fewer
             than ``min_points`` depths are valid.
@@ -788,7 +804,7 @@ def camera_cloud_stats(
     t_max = 2048
     while t_max < n:
         t_max *= 2
-    while 2 * t_max > table.shape[0] and t_max > 2048:  # a caller's smaller buffer
+    while t_max > table.shape[0] and t_max > 2048:  # a caller's smaller buffer
         t_max //= 2
     v_max = t_max // 2  # the most voxels the buffers hold
     hist = ws64[4 * v_max : 4 * v_max + n_bins]  # later the radius grid's cell table
@@ -888,14 +904,12 @@ def camera_cloud_stats(
     d0 = np.floor((mxx - ox) * inv) + 1.0
     d1 = np.floor((mxy - oy) * inv) + 1.0
     d2 = np.floor((mxz - oz) * inv) + 1.0
-    keyed = finite and d0 * d1 * d2 < _KEY_LIMIT
+    keyed = finite and d0 * d1 * d2 < _KEY_LIMIT and v_max < (1 << _VID_BITS)
     nvox = 0
     if keyed:
-        # keys in [0, t_max), ids from the buffer's middle: the key region of every call
-        # lies in the first half, which stays all -1 between calls whatever t_max a mask
-        # takes (ids left over in the second half are only read where a key matches)
+        # slots in [0, t_max), each -1 or ``key << _VID_BITS | id`` (one load a probe); the
+        # used slots are reset to -1 below, so the table is all -1 between calls
         tkey = table[:t_max]
-        tid = table[table.shape[0] // 2 :]
         vcnt = ws64[:v_max]
         vslot = ws64[v_max : 2 * v_max]
         n1, n2 = np.int64(d1), np.int64(d2)
@@ -906,25 +920,24 @@ def camera_cloud_stats(
         tmask = t_max - 1
         for j in range(m):
             x, y, zf = pts[3 * j], pts[3 * j + 1], pts[3 * j + 2]
-            key = (
-                np.int64(np.floor((x - ox) * inv)) * n1 + np.int64(np.floor((y - oy) * inv))
-            ) * n2 + np.int64(np.floor((zf - oz) * inv))
+            # x >= the min > ox, so x - ox >= 0: truncation is the floor
+            key = (np.int64((x - ox) * inv) * n1 + np.int64((y - oy) * inv)) * n2 + np.int64(
+                (zf - oz) * inv
+            )
             s = key & tmask
-            while True:
-                tk = tkey[s]
-                if tk == key or tk < 0:
-                    break
+            e = tkey[s]
+            while e >= 0 and (e >> _VID_BITS) != key:
                 s = (s + 1) & tmask
-            if tk == key:
-                vid = tid[s]
+                e = tkey[s]
+            if e >= 0:
+                vid = e & ((1 << _VID_BITS) - 1)
             else:  # a new voxel
                 if nvox == v_max:  # more voxels than the buffers hold: sorted, below
                     keyed = False
                     break
                 vid = nvox
                 nvox += 1
-                tkey[s] = key
-                tid[s] = vid
+                tkey[s] = (key << _VID_BITS) | vid
                 vslot[vid] = s
                 vcnt[vid] = 0
                 cent_all[3 * vid] = 0.0

@@ -156,8 +156,8 @@ def _flat_mask(mask: BoolArray) -> tuple[np.ndarray, np.ndarray]:
 
 
 # Masks up to this many pixels (more than a whole 1280x720 image) use the per-thread work
-# buffers (100-140 bytes a pixel, kept between calls: 4 MB for a 10 % mask of 640x480, at
-# most ~75 MB a thread); a larger mask gets buffers of its own for that call.
+# buffers (90-130 bytes a pixel, kept between calls: 4 MB for a 10 % mask of 640x480, at
+# most ~70 MB a thread); a larger mask gets buffers of its own for that call.
 _WORK_MAX_PIXELS = 1 << 19
 
 
