@@ -24,7 +24,6 @@ from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from artmap import __version__
 from artmap.cli.options import load_cli_config as _load
 from artmap.config import dump_config, load_config
 from artmap.core.types import SensorSetup
@@ -54,6 +53,8 @@ err_console = Console(stderr=True)
 
 def _version(value: bool) -> None:
     if value:
+        from artmap._version import __version__
+
         console.print(f"artmap {__version__}")
         raise typer.Exit()
 
@@ -285,6 +286,7 @@ def _merge_two(paths: list[Path], maps: list, out: Path | None, factor: float, f
 
 def _merge_fleet(paths: list[Path], maps: list, out: Path, factor: float, force: bool) -> None:
     """``artmap merge MAP... --out FLEET``: :func:`artmap.core.fleet.merge_fleet`."""
+    from artmap._version import __version__
     from artmap.core.fleet import merge_fleet
     from artmap.io.map_yaml import save_map
     from artmap.io.output import writing

@@ -1,0 +1,46 @@
+"""What importing the package and the CLI pulls in: only what a command uses is imported
+when it runs (start-up time, issue 16); checked in a fresh interpreter."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+HEAVY_FOR_THE_CLI = (
+    "matplotlib",
+    "ray",
+    "trimesh",
+    "open3d",
+    "onnxruntime",
+    "rosbags",
+    "scipy.linalg",
+    "scipy.spatial",
+    "scipy.ndimage",
+)
+
+
+def _modules_after(statement: str) -> set[str]:
+    code = f"import json, sys\n{statement}\nprint(json.dumps(sorted(sys.modules)))"
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
+    )
+    return set(json.loads(out.stdout.splitlines()[-1]))
+
+
+def test_import_artmap_imports_no_dependency() -> None:
+    loaded = _modules_after("import artmap")
+    assert not {m.split(".")[0] for m in loaded} & {"numpy", "numba", "pydantic", "yaml", "scipy"}
+
+
+def test_the_public_names_still_resolve() -> None:
+    import artmap
+
+    for name in artmap.__all__:
+        assert getattr(artmap, name) is not None
+    assert "Mapper" in dir(artmap)
+
+
+def test_import_cli_leaves_out_what_no_command_needs_at_start() -> None:
+    loaded = _modules_after("import artmap.cli.main")
+    assert not [m for m in HEAVY_FOR_THE_CLI if m in loaded]
