@@ -125,3 +125,22 @@ def test_mask_count_and_span() -> None:
     mask[99] = 0
     assert estimation._kernels.count_set(*estimation._flat_mask(mask)) == (3, 8, 48)
     assert estimation._kernels.count_set(*estimation._flat_mask(np.zeros(64, bool))) == (0, 0, 0)
+
+
+@pytest.mark.parametrize("length", [7, 512, 513, 4099, 640 * 480])
+@pytest.mark.parametrize("density", [0.0, 0.0005, 0.3, 1.0])
+def test_mask_count_and_span_match_numpy(length: int, density: float) -> None:
+    """count_set over blocks of 64 words: the count and a word-aligned span holding every
+    set byte, for lengths around the block and word sizes and sparse to full masks."""
+    rng = np.random.default_rng(length)
+    mask = (rng.random(length) < density).astype(np.uint8) * rng.integers(1, 256, length).astype(
+        np.uint8
+    )
+    n, lo, hi = estimation._kernels.count_set(*estimation._flat_mask(mask))
+    set_ = np.flatnonzero(mask)
+    assert n == len(set_)
+    if n == 0:
+        assert (lo, hi) == (0, 0)
+    else:
+        assert lo % 8 == 0 and lo <= set_[0] < lo + 8 and set_[-1] < hi <= length
+        assert hi == length or hi - 8 <= set_[-1]

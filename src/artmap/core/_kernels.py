@@ -678,8 +678,9 @@ def count_set(mask: np.ndarray, words: np.ndarray) -> tuple[int, int, int]:
     """``(n, lo, hi)``: the number of nonzero bytes of the flat uint8 ``mask`` and a span
     ``[lo, hi)`` holding all of them (``lo`` a multiple of 8; ``(0, 0)`` when empty).
 
-    ``words``: the mask's first ``8 * (len // 8)`` bytes as uint64. Empty stretches are
-    skipped 32 bytes at a time, a nonzero word counted with a bit fold (faster than
+    ``words``: the mask's first ``8 * (len // 8)`` bytes as uint64, read in blocks of 64
+    words: an empty block is one OR reduction (vectorized), the words of a non-empty one
+    are counted with a bit fold, without a branch per word (faster than
     ``np.count_nonzero`` on a mostly empty image).
     """
     lo8 = np.uint64(0x0101010101010101)
@@ -687,21 +688,28 @@ def count_set(mask: np.ndarray, words: np.ndarray) -> tuple[int, int, int]:
     first = -1
     last = -1
     nw = words.shape[0]
-    w = 0
-    while w < nw:
-        if w + 4 <= nw and (words[w] | words[w + 1] | words[w + 2] | words[w + 3]) == 0:
-            w += 4
+    for b in range(0, nw, 64):  # blocks of 64 words OR-ed (vectorized): empty ones skipped
+        e = min(b + 64, nw)
+        acc = np.uint64(0)
+        for w in range(b, e):
+            acc |= words[w]
+        if acc == 0:
             continue
-        x = words[w]
-        if x != 0:
-            if first < 0:
-                first = w
-            last = w
-            x |= x >> np.uint64(4)  # bit 0 of each byte: the OR of its 8 bits
+        s = np.uint64(0)
+        for w in range(b, e):  # bit 0 of each byte: the OR of its 8 bits, then a byte sum
+            x = words[w]
+            x |= x >> np.uint64(4)
             x |= x >> np.uint64(2)
             x |= x >> np.uint64(1)
-            total += np.int64(((x & lo8) * lo8) >> np.uint64(56))
-        w += 1
+            s += ((x & lo8) * lo8) >> np.uint64(56)
+        total += np.int64(s)
+        if first < 0:
+            first = b
+            while words[first] == 0:
+                first += 1
+        last = e - 1
+        while words[last] == 0:
+            last -= 1
     lo = 8 * first if first >= 0 else -1
     hi = 8 * (last + 1)
     for i in range(8 * nw, mask.shape[0]):  # the bytes past the last word
