@@ -207,7 +207,7 @@ except KeyboardInterrupt:
 """
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGKILL])
 def test_sigterm_and_ctrl_c_stop_both_processes_and_save_the_map(
     sig: int, mcap: Path, tmp_path: Path
 ) -> None:
@@ -231,9 +231,12 @@ def test_sigterm_and_ctrl_c_stop_both_processes_and_save_the_map(
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    assert proc.returncode == 130 and "interrupted" in stdout
-    assert "Traceback" not in stderr, stderr
-    assert load_map(out).artifacts is not None  # a whole map file, saved by the run
+    if sig == signal.SIGKILL:  # nothing saved; the producer ends at its next hand-over
+        assert proc.returncode == -signal.SIGKILL
+    else:
+        assert proc.returncode == 130 and "interrupted" in stdout
+        assert "Traceback" not in stderr, stderr
+        assert load_map(out).artifacts is not None  # a whole map file, saved by the run
     deadline = time.monotonic() + 5
     while Path(f"/proc/{kids[0]}").exists() and time.monotonic() < deadline:
         time.sleep(0.05)  # reaped by the run; a zombie only until its parent has gone
