@@ -747,9 +747,24 @@ def frame_runner(pkg: str, sc: BleedScene, equal: bool):
     return run
 
 
+def estimate_difference(a: list, b: list) -> tuple[float, float]:
+    """Largest centroid difference [m] (inf where only one side has an estimate) and largest
+    relative difference in surviving points between two runs of :func:`frame_runner`."""
+    d_x = d_n = 0.0
+    for pair_a, pair_b in zip(a, b, strict=True):
+        for ea, eb in zip(pair_a, pair_b, strict=True):
+            if (ea is None) != (eb is None):
+                d_x = np.inf
+            elif ea is not None:
+                d_x = max(d_x, float(np.linalg.norm(np.subtract(ea[:3], eb[:3]))))
+                d_n = max(d_n, abs(ea[3] - eb[3]) / max(ea[3], 1))
+    return d_x, d_n
+
+
 def against(console, src: str, rounds: int) -> int:
     """artmap of another tree (``src``) against this one, frames interleaved in one process:
-    the minimum CPU ms per frame of each; exit status 1 if any estimate differs."""
+    the minimum CPU ms per frame of each; exit status 1 if any estimate differs (printed with
+    the largest centroid and point-count differences)."""
     load_renamed(src, "artmap_before")
     cases = (((640, 480), 16, 0.02, 1), ((640, 480), 16, 0.10, 5), ((640, 480), 16, 0.30, 10))
     cases += (((1280, 720), 16, 0.02, 1), ((1280, 720), 16, 0.10, 5), ((640, 480), 64, 0.10, 5))
@@ -759,8 +774,10 @@ def against(console, src: str, rounds: int) -> int:
         row = []
         for equal in (True, False):
             fns = {pkg: frame_runner(pkg, sc, equal) for pkg in ("artmap_before", "artmap")}
-            same = fns["artmap_before"]() == fns["artmap"]()
+            old_out, new_out = fns["artmap_before"](), fns["artmap"]()
+            same = old_out == new_out
             differ += not same
+            d_x, d_n = estimate_difference(old_out, new_out)
             times: dict[str, list[float]] = {k: [] for k in fns}
             for _ in range(rounds):
                 for k, fn in fns.items():
@@ -770,7 +787,8 @@ def against(console, src: str, rounds: int) -> int:
             before, after = (1e3 * min(times[k]) for k in ("artmap_before", "artmap"))
             row.append(
                 f"{'equal' if equal else 'default'} {before:.3f} -> {after:.3f} ms "
-                f"({100 * (after / before - 1):+.0f} %){'' if same else ' DIFFERENT OUTPUT'}"
+                f"({100 * (after / before - 1):+.0f} %)"
+                + ("" if same else f" DIFFERENT OUTPUT: max |dX| {d_x:.1e} m, d points {d_n:.2%}")
             )
         console.print(f"{w}x{h} {rings}-ring {n} x {fraction:.0%}, 3 px: " + "; ".join(row))
     return 1 if differ else 0
