@@ -259,3 +259,26 @@ def test_cli_chunk_damage_found_by_the_producer_is_one_line(mcap: Path, tmp_path
     assert "chunks corrupt" in lines[-1] and "was saved" in lines[-1]
     assert not any("Traceback" in line for line in lines)
     assert (tmp_path / "out" / "artifacts.yaml").is_file()
+
+
+def test_the_default_is_two_processes_unless_a_thread_runs(mcap: Path, tmp_path: Path) -> None:
+    import threading
+
+    from artmap.io.recording.prefetch import prefetch_process_available
+
+    if len(os.sched_getaffinity(0)) < 2:
+        pytest.skip("one core: one process by default")
+    res = map_recording(mcap, mapper=inline_mapper(), segmenter=InstanceIdSegmenter(),
+                        out_map=tmp_path / "a.yaml")  # fmt: skip
+    assert res.reader_process_cpu_s is not None
+    stop = threading.Event()
+    other = threading.Thread(target=stop.wait)
+    other.start()
+    try:
+        assert not prefetch_process_available()
+        res = map_recording(mcap, mapper=inline_mapper(), segmenter=InstanceIdSegmenter(),
+                            out_map=tmp_path / "b.yaml")  # fmt: skip
+        assert res.reader_process_cpu_s is None
+    finally:
+        stop.set()
+        other.join()

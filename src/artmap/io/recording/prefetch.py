@@ -66,8 +66,10 @@ _ALIGN = 64
 
 
 def prefetch_process_available() -> bool:
-    """Whether a producer process helps here: ``os.fork`` exists and 2+ cores are ours."""
-    if not hasattr(os, "fork"):
+    """Whether a producer process helps here and is safe: ``os.fork`` exists, 2+ cores are
+    ours, and no other Python thread runs (a fork copies only the calling thread; a UI or
+    server that maps in a thread of its own maps in one process)."""
+    if not hasattr(os, "fork") or threading.active_count() > 1:
         return False
     try:
         cores = len(os.sched_getaffinity(0))
