@@ -22,7 +22,7 @@ from tests._kill import artmap_process
 
 from .conftest import N_FRAMES, inline_mapper
 
-pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="needs os.fork")
+pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Linux (fork)")
 
 
 @pytest.fixture(scope="module")
@@ -266,8 +266,8 @@ def test_the_default_is_two_processes_unless_a_thread_runs(mcap: Path, tmp_path:
 
     from artmap.io.recording.prefetch import prefetch_process_available
 
-    if len(os.sched_getaffinity(0)) < 2:
-        pytest.skip("one core: one process by default")
+    if not prefetch_process_available():
+        pytest.skip("one core, or not Linux: one process by default")
     res = map_recording(mcap, mapper=inline_mapper(), segmenter=InstanceIdSegmenter(),
                         out_map=tmp_path / "a.yaml")  # fmt: skip
     assert res.reader_process_cpu_s is not None

@@ -15,7 +15,11 @@ The hand-over:
   arrays (depth, lidar, masks: pickle protocol 5 out-of-band buffers) are copied into a
   free slot once, 64-byte aligned, and the main process maps them as numpy arrays *in
   the slot* (no copy); only a small pickled header goes through a pipe. An item larger
-  than a slot goes through the pipe whole (correct, slower).
+  than a slot goes through the pipe whole (correct, slower). The contract that makes the
+  no-copy safe: an item's arrays are valid until the run loop asks for the next item (its
+  slot is given back then); the mapper, the segmenter and the sinks keep none of them past
+  their step (what they keep they compute: centroids, observations). A mapper that kept a
+  frame's array would have to copy it.
 - backpressure: the producer takes a slot only when the main process has given one back
   (after the loop's step of the item that held it); at most ``slots`` items are in
   flight, so memory is bounded.
@@ -45,6 +49,7 @@ import mmap
 import os
 import pickle
 import signal
+import sys
 import threading
 import time
 import traceback
@@ -66,11 +71,11 @@ _ALIGN = 64
 
 
 def prefetch_process_available() -> bool:
-    """Whether a producer process helps here and is safe: ``os.fork`` exists, 2+ cores are
+    """Whether a producer process helps here and is safe: Linux (``os.fork``), 2+ cores are
     ours, and no other Python thread runs (a fork copies only the calling thread; a UI or
     server that maps in a thread of its own maps in one process)."""
-    if not hasattr(os, "fork") or threading.active_count() > 1:
-        return False
+    if not sys.platform.startswith("linux") or threading.active_count() > 1:
+        return False  # macOS: fork is unsafe with its system frameworks (spawn is its default)
     try:
         cores = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):
