@@ -282,3 +282,15 @@ def test_the_default_is_two_processes_unless_a_thread_runs(mcap: Path, tmp_path:
     finally:
         stop.set()
         other.join()
+
+
+def test_a_failed_fork_falls_back_to_one_process(
+    mcap: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    def no_fork() -> int:
+        raise BlockingIOError(11, "Resource temporarily unavailable")
+
+    monkeypatch.setattr(os, "fork", no_fork)
+    res = _map(mcap, tmp_path / "a.yaml", prefetch=True)
+    assert res.reader_process_cpu_s is None and res.progress.processed == N_FRAMES
+    assert any("cannot start the reading process" in r.getMessage() for r in caplog.records)

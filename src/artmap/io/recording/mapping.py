@@ -577,8 +577,12 @@ def _run(
     if prefetch_process:
         from artmap.io.recording.prefetch import ProcessSource
 
-        source = ProcessSource(source, segment=want_ids)
-        source.start()  # reading starts while the static map is read here
+        try:
+            source = ProcessSource(source, segment=want_ids)
+            source.start()  # reading starts while the static map is read here
+        except OSError as exc:  # no memory for the ring, no process left (EAGAIN)
+            log.warning("cannot start the reading process (%s); reading in this one", exc)
+            source, prefetch_process = source.source, False
     try:
         _give_static_map(mapper, reader.path, topics, cfg.frames.map)
         out = _MarkerOutput(markers_path, cfg.frames.map)
