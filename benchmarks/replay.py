@@ -81,15 +81,20 @@ def record(job: tuple[Any, ...]) -> str:
 def _write(out: Path, data: dict[str, Any]) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_suffix(".tmp")
-    with tmp.open("wb") as f:
-        pickle.dump(data, f, protocol=5)
-    tmp.replace(out)
+    try:
+        with tmp.open("wb") as f:
+            pickle.dump(data, f, protocol=5)
+        tmp.replace(out)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def _add_depth(out: Path, fresh: list[bytes], seconds: float) -> str:
     """Put the whole depth of the first frames (rendered again) into a run recorded before
     ``FULL_DEPTH_FRAMES`` existed, after checking that the renders are the same frames."""
     data = pickle.loads(out.read_bytes())
+    for o in data["ground_truth"].objects:
+        _complete(o)  # a run stored by an older tree: the fields added since, or it won't pickle
     for k, blob in enumerate(fresh):
         new, dets = pickle.loads(zlib.decompress(blob))
         old, _ = pickle.loads(zlib.decompress(data["frames"][k]))

@@ -133,7 +133,10 @@ class DepthRefinement:
         index = np.repeat(np.arange(len(counts)), counts)
         depths = np.stack(self._depths)
         self._points, self._depths = [], []  # the sample is not needed after the fit
-        sample = LidarDepthSample(points, index, depths, depth_edges(depths), self._intrinsics)
+        # a 3 x 3 median before the edge test: a third of the 5 x 5's cost (the filter is
+        # most of the fit's time) and as good a fit on the simulated warehouse
+        edges = depth_edges(depths, smooth=3)
+        sample = LidarDepthSample(points, index, depths, edges, self._intrinsics)
         used = sample.subset(sample.match().valid)
         n = len(used.points_camera)
         if n > p.max_points:  # an even stride: deterministic, and every frame keeps its share

@@ -305,7 +305,10 @@ class ExtrinsicRefinementParams:
     its scan in the camera frame through the given ``T_camera_lidar``) until ``frames``
     are kept; then the small rigid correction that best puts the lidar points on the depth
     (:func:`artmap.core.extrinsic_check.refine_extrinsic`, within ``max_angle_deg`` /
-    ``max_shift_m``, at most ``max_points`` points) is fitted once, and applied to every
+    ``max_shift_m``, on at most ``max_points`` returns that fall on depth, an even
+    stride of them: on the simulated warehouse's first 90 frames, seed 1, 30k returns fit
+    the true rotation to 0.18 deg in 2.2 s CPU, 400k to 0.15 deg in 11.6 s) is fitted once,
+    and applied to every
     later frame if it lowers the truncated relative depth residual by ``min_gain`` (a
     fraction) or more. A degree of rotation error moves a lidar return 35 cm at 20 m, so
     far objects' lidar centroids miss the object without it. ``enabled: false`` (and
@@ -317,7 +320,7 @@ class ExtrinsicRefinementParams:
     enabled: bool = True
     frames: int = 30
     every: int = 3
-    max_points: int = 400_000
+    max_points: int = 30_000
     max_angle_deg: float = 3.0
     max_shift_m: float = 0.05
     min_gain: float = 0.1
