@@ -41,21 +41,36 @@ def _map(rec: Path, out: Path, prefetch: bool, **kw):  # type: ignore[no-untyped
                          out_map=out, prefetch_process=prefetch, **kw)  # fmt: skip
 
 
-def _children_alive() -> list[int]:
+def _running_children() -> set[int]:
     """This process' children that still run (not zombies)."""
     me = os.getpid()
     path = Path(f"/proc/{me}/task/{me}/children")
     if not path.exists():
-        return []
-    alive = []
+        return set()
+    alive = set()
     for pid in path.read_text().split():
         try:
             state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
         except OSError:
             continue
         if state != "Z":
-            alive.append(int(pid))
+            alive.add(int(pid))
     return alive
+
+
+_BEFORE: set[int] = set()
+
+
+@pytest.fixture(autouse=True)
+def _children_before() -> None:
+    """The children other tests left running (a pool, a server): not this test's."""
+    _BEFORE.clear()
+    _BEFORE.update(_running_children())
+
+
+def _children_alive() -> list[int]:
+    """Children started since the test began that still run (a producer left behind)."""
+    return sorted(_running_children() - _BEFORE)
 
 
 @pytest.mark.parametrize("fmt", ["mcap", "ros1"])
