@@ -309,3 +309,24 @@ def test_a_failed_fork_falls_back_to_one_process(
     res = _map(mcap, tmp_path / "a.yaml", prefetch=True)
     assert res.reader_process_cpu_s is None and res.progress.processed == N_FRAMES
     assert any("cannot start the reading process" in r.getMessage() for r in caplog.records)
+
+
+def test_a_mapper_that_keeps_frames_sees_them_unchanged(mcap: Path, tmp_path: Path) -> None:
+    import numpy as np
+
+    kept: dict[bool, list] = {True: [], False: []}
+    for prefetch in (False, True):
+        mapper = inline_mapper()
+        process = mapper.process
+
+        def keep(frame, dets, *, on_error, k=prefetch, process=process):  # type: ignore[no-untyped-def]
+            kept[k].append((frame.depth, frame.lidar_points, [d.mask for d in dets]))
+            return process(frame, dets, on_error=on_error)
+
+        mapper.process = keep  # type: ignore[method-assign]
+        map_recording(mcap, mapper=mapper, segmenter=InstanceIdSegmenter(),
+                      out_map=tmp_path / f"{prefetch}.yaml", prefetch_process=prefetch)  # fmt: skip
+    assert len(kept[True]) == len(kept[False]) == N_FRAMES  # more frames than ring slots
+    for (d1, p1, m1), (d2, p2, m2) in zip(kept[True], kept[False], strict=True):
+        assert np.array_equal(d1, d2, equal_nan=True) and np.array_equal(p1, p2)
+        assert all(np.array_equal(a, b) for a, b in zip(m1, m2, strict=True))

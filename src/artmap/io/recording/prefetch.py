@@ -13,16 +13,15 @@ The hand-over:
 - a ring of ``slots`` preallocated slots in an anonymous shared memory mapping (made
   before the fork, so no named segment can be left behind by a killed run); an item's
   arrays (depth, lidar, masks: pickle protocol 5 out-of-band buffers) are copied into a
-  free slot once, 64-byte aligned, and the main process maps them as numpy arrays *in
-  the slot* (no copy); only a small pickled header goes through a pipe. An item larger
-  than a slot goes through the pipe whole (correct, slower). The contract that makes the
-  no-copy safe: an item's arrays are valid until the run loop asks for the next item (its
-  slot is given back then); the mapper, the segmenter and the sinks keep none of them past
-  their step (what they keep they compute: centroids, observations). A mapper that kept a
-  frame's array would have to copy it.
+  free slot once, 64-byte aligned, and the main process copies them out of the slot into
+  arrays of its own (one memcpy, about 0.2 ms for 2.4 MB; only a small pickled header goes
+  through a pipe). They are copied, not mapped in the slot, because a mapper may keep a
+  frame's arrays past its step (``lidar.extrinsic_refinement`` keeps the first frames'
+  depth and scans): arrays in a slot would change under it when the slot is reused. An
+  item larger than a slot goes through the pipe whole (correct, slower).
 - backpressure: the producer takes a slot only when the main process has given one back
-  (after the loop's step of the item that held it); at most ``slots`` items are in
-  flight, so memory is bounded.
+  (once it has copied the item out); at most ``slots`` items wait in the ring and one is
+  mapped, so memory is bounded.
 - the ``instance-ids`` segmenter runs in the producer (it is numpy and follows the
   recording's label topic); any other segmenter (a network) runs in the main process on
   the image the item carries, as without the producer.
@@ -145,13 +144,8 @@ class ProcessSource:
     def __iter__(self) -> Iterator[SourceItem]:
         self.start()
         ring = memoryview(self._ring)  # type: ignore[arg-type]
-        held: int | None = None  # the slot of the item the loop is mapping
         try:
             while True:
-                if held is not None:  # the loop is done with the last item: its slot is free
-                    with contextlib.suppress(OSError):  # a producer that ended: its last words
-                        self._conn.send(held)  # are read next
-                    held = None
                 msg = self._recv()
                 kind = msg[0]
                 if kind == "item":
@@ -160,12 +154,14 @@ class ProcessSource:
                         self.notes = notes
                     if slot is None:
                         item = pickle.loads(head)
-                    else:
-                        held = slot
+                    else:  # copied out: the mapper may keep a frame's arrays (see above)
                         base = slot * self.slot_bytes
                         item = pickle.loads(
-                            head, buffers=[ring[base + o : base + o + n] for o, n in spans]
+                            head,
+                            buffers=[bytearray(ring[base + o : base + o + n]) for o, n in spans],
                         )
+                        with contextlib.suppress(OSError):  # the slot is free again; a
+                            self._conn.send(slot)  # producer that ended: its last words next
                     yield item
                 elif kind == "log":
                     record = logging.makeLogRecord(msg[1])
