@@ -133,8 +133,10 @@ def end_to_end(path: Path, repeat: int, against: str | None = None) -> None:
                 print(f"run {k} {name:>16s}: wall {wall:.2f} s, CPU {cpu:.2f} s (main "
                       f"{cpu - reader:.2f}, reader {reader:.2f}), peak RSS {rss:.0f} MB "
                       f"(load before: {load:.2f})")  # fmt: skip
-            same = {_map_text(f"{tmp}/run{k}-{v}") for v in range(len(runs))}
-            print(f"run {k}: the maps are {'the same' if len(same) == 1 else 'DIFFERENT'}")
+            same = {_map_text(f"{tmp}/run{k}-{v}") for v in range(2)}  # this tree's two
+            print(
+                f"run {k}: two and one process: {'the same map' if len(same) == 1 else 'DIFFERENT maps'}"
+            )
         for name, got in rows.items():
             wall = statistics.median(r[0] for r in got)
             cpu = statistics.median(r[1] for r in got)
