@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from artmap.config import load_config
-from artmap.core.extrinsic_check import rigid
+from artmap.core.extrinsic_check import LidarDepthSample, depth_edges, refine_extrinsic, rigid
 from artmap.core.extrinsic_refinement import (
     IDENTITY,
     DepthRefinement,
@@ -128,3 +128,31 @@ def test_the_mapper_projects_the_scan_through_the_refined_extrinsic() -> None:
     moved = (lidar + T_camera_lidar[:3, 3]) @ C[:3, :3].T + C[:3, 3]
     assert np.median(np.linalg.norm(moved - pts, axis=1)) < 0.02
     assert np.median(np.linalg.norm(lidar + T_camera_lidar[:3, 3] - pts, axis=1)) > 0.05
+
+
+def test_the_fit_equals_refine_extrinsic_on_the_stacked_frames() -> None:
+    """Edges per frame as they come and only the returns on depth kept: the same fit as
+    the definition (all kept frames stacked, :func:`refine_extrinsic` on their points)."""
+    depth, K, pts = _corner_scene()
+    frames = [depth[0], np.roll(depth[0], 7, axis=1)]  # two different views
+    wrong = pts @ ERROR[:3, :3].T
+    extra = np.array([[0.0, 0.0, -1.0], [50.0, 0.0, 1.0]])  # behind the camera, off the image
+    r = DepthRefinement(ExtrinsicRefinementParams(frames=2, every=1, max_points=1000))
+    for d in frames:
+        r.offer(np.vstack([wrong, extra]), d, K)
+    stack = np.stack(frames)
+    both = np.vstack([wrong, extra])
+    sample = LidarDepthSample(
+        np.vstack([both, both]),
+        np.repeat(np.arange(2), len(both)),
+        stack,
+        depth_edges(stack, smooth=3),
+        K,
+    )
+    used = sample.subset(sample.match().valid)
+    n = len(used.points_camera)
+    used = used.subset(np.arange(n) % math.ceil(n / 1000) == 0)
+    expected = refine_extrinsic(used, max_angle_deg=3.0, max_shift_m=0.05)
+    assert r.fit is not None
+    assert np.array_equal(r.fit.correction, expected.correction)
+    assert r.fit.cost_after == expected.cost_after

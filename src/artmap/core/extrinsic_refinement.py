@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import logging
 import math
+import threading
 from typing import Protocol
 
 import numpy as np
@@ -93,11 +94,15 @@ class DepthRefinement:
     def __init__(self, params: ExtrinsicRefinementParams) -> None:
         self.params = params
         self._offered = 0
-        self._points: list[FloatArray] = []
-        self._depths: list[npt.NDArray[np.float32]] = []
+        self._kept = 0
+        self._points: list[FloatArray] = []  # per kept frame: the returns that fall on depth
+        #: the kept frames' depth [m] and depth edges, (frames, H, W), allocated once
+        self._depths: npt.NDArray[np.float32] | None = None
+        self._edges: npt.NDArray[np.bool_] | None = None
         self._intrinsics: CameraIntrinsics | None = None
         self.correction: FloatArray = IDENTITY
         self.fit: ExtrinsicFit | None = None
+        self._lock = threading.Lock()  # ``process`` may be called from several threads
 
     @property
     def wants_frames(self) -> bool:
@@ -109,39 +114,59 @@ class DepthRefinement:
         depth_m: npt.NDArray[np.floating],
         intrinsics: CameraIntrinsics,
     ) -> None:
+        with self._lock:
+            self._offer(points_camera, depth_m, intrinsics)
+
+    def _offer(
+        self,
+        points_camera: FloatArray,
+        depth_m: npt.NDArray[np.floating],
+        intrinsics: CameraIntrinsics,
+    ) -> None:
         if self.fit is not None:
             return
         k = self._offered
         self._offered += 1
         if k % self.params.every:
             return
-        if self._depths and (
-            depth_m.shape != self._depths[0].shape or intrinsics != self._intrinsics
-        ):
+        if self._depths is None:
+            self._intrinsics = intrinsics
+            shape = (self.params.frames, *np.shape(depth_m))
+            self._depths = np.empty(shape, dtype=np.float32)
+            self._edges = np.empty(shape, dtype=bool)
+        elif depth_m.shape != self._depths.shape[1:] or intrinsics != self._intrinsics:
             return  # one camera model per sample (a resized stream: keep the first)
-        self._intrinsics = intrinsics
-        self._points.append(np.asarray(points_camera, dtype=np.float64))
-        self._depths.append(np.asarray(depth_m, dtype=np.float32))
-        if len(self._depths) >= self.params.frames:
+        assert self._edges is not None
+        n = self._kept
+        self._depths[n] = depth_m
+        # each frame's edges when it comes (the median filter is most of the fit's cost);
+        # a 3 x 3 median: a third of the 5 x 5's cost, and as good a fit on the simulator
+        self._edges[n] = depth_edges(self._depths[n], smooth=3)
+        one = LidarDepthSample(
+            np.asarray(points_camera, dtype=np.float64),
+            np.zeros(len(points_camera), dtype=np.int64),
+            self._depths[n : n + 1],
+            self._edges[n : n + 1],
+            intrinsics,
+        )
+        self._points.append(one.points_camera[one.match().valid])
+        self._kept += 1
+        if self._kept >= self.params.frames:
             self._fit()
 
     def _fit(self) -> None:
         p = self.params
-        assert self._intrinsics is not None
+        assert self._intrinsics is not None and self._depths is not None
+        assert self._edges is not None
         counts = [len(x) for x in self._points]
         points = np.concatenate(self._points)
         index = np.repeat(np.arange(len(counts)), counts)
-        depths = np.stack(self._depths)
-        self._points, self._depths = [], []  # the sample is not needed after the fit
-        # a 3 x 3 median before the edge test: a third of the 5 x 5's cost (the filter is
-        # most of the fit's time) and as good a fit on the simulated warehouse
-        edges = depth_edges(depths, smooth=3)
-        sample = LidarDepthSample(points, index, depths, edges, self._intrinsics)
-        used = sample.subset(sample.match().valid)
-        n = len(used.points_camera)
+        used = LidarDepthSample(points, index, self._depths, self._edges, self._intrinsics)
+        n = len(points)
         if n > p.max_points:  # an even stride: deterministic, and every frame keeps its share
             used = used.subset(np.arange(n) % math.ceil(n / p.max_points) == 0)
         fit = refine_extrinsic(used, max_angle_deg=p.max_angle_deg, max_shift_m=p.max_shift_m)
+        self._points, self._depths, self._edges = [], None, None  # not needed after the fit
         self.fit = fit
         gain = accepted_gain(fit)
         if gain >= p.min_gain:
