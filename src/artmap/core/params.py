@@ -285,7 +285,7 @@ class StaticMapParams:
     __pydantic_config__ = _STRICT
 
     enabled: bool = True
-    margin: float = 0.15
+    margin: float = 0.05
     occupied_threshold: int = 65
 
     def __post_init__(self) -> None:
