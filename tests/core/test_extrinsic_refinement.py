@@ -58,7 +58,7 @@ def test_a_right_extrinsic_is_kept_as_given() -> None:
     r.offer(pts, depth[0], K)
     r.offer(pts, depth[0], K)
     assert r.fit is not None and not r.wants_frames
-    assert r.correction is IDENTITY  # no correction lowers the residual by 10 %
+    assert r.correction is IDENTITY  # no correction lowers the residual by 3 %
 
 
 def test_frames_of_another_camera_model_are_not_mixed_into_the_sample() -> None:

@@ -310,7 +310,8 @@ class ExtrinsicRefinementParams:
     the true rotation to 0.18 deg in 2.2 s CPU, 400k to 0.15 deg in 11.6 s) is fitted once,
     and applied to every
     later frame if it lowers the truncated relative depth residual by ``min_gain`` (a
-    fraction) or more. A degree of rotation error moves a lidar return 35 cm at 20 m, so
+    fraction) or more (3 %: on the six tuning runs a fit given the true extrinsic lowered
+    it by 0-1 %, one given a 1 deg error by 12-19 %). A degree of rotation error moves a lidar return 35 cm at 20 m, so
     far objects' lidar centroids miss the object without it. ``enabled: false`` (and
     recordings without depth) keep the extrinsic as given: the paper's pipeline.
     """
@@ -323,7 +324,7 @@ class ExtrinsicRefinementParams:
     max_points: int = 30_000
     max_angle_deg: float = 3.0
     max_shift_m: float = 0.05
-    min_gain: float = 0.1
+    min_gain: float = 0.03
 
     def __post_init__(self) -> None:
         _non_negative(
