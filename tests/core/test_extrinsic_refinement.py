@@ -72,7 +72,8 @@ def test_frames_of_another_camera_model_are_not_mixed_into_the_sample() -> None:
 
 
 def test_disabled_or_without_both_sensors_it_does_nothing() -> None:
-    on = ExtrinsicRefinementParams()
+    on = ExtrinsicRefinementParams(enabled=True)
+    assert not ExtrinsicRefinementParams().enabled  # opt-in
     assert isinstance(make_refiner(on, uses_both=True), DepthRefinement)
     assert isinstance(make_refiner(on, uses_both=False), NoRefinement)
     off = make_refiner(ExtrinsicRefinementParams(enabled=False), uses_both=True)
@@ -105,7 +106,7 @@ def test_the_mapper_projects_the_scan_through_the_refined_extrinsic() -> None:
         MapperParams(sensors=SensorSetup.FUSION),
         lidar=replace(
             MapperParams().lidar,
-            extrinsic_refinement=ExtrinsicRefinementParams(frames=2, every=1),
+            extrinsic_refinement=ExtrinsicRefinementParams(enabled=True, frames=2, every=1),
         ),
     )
     mapper = ArtifactsMapper(replace(params, manager=replace(params.manager, stabilizer="inline")))

@@ -285,7 +285,7 @@ class StaticMapParams:
     __pydantic_config__ = _STRICT
 
     enabled: bool = True
-    margin: float = 0.05
+    margin: float = 0.15
     occupied_threshold: int = 65
 
     def __post_init__(self) -> None:
@@ -312,13 +312,16 @@ class ExtrinsicRefinementParams:
     later frame if it lowers the truncated relative depth residual by ``min_gain`` (a
     fraction) or more (3 %: on the six tuning runs a fit given the true extrinsic lowered
     it by 0-1 %, one given a 1 deg error by 12-19 %). A degree of rotation error moves a lidar return 35 cm at 20 m, so
-    far objects' lidar centroids miss the object without it. ``enabled: false`` (and
-    recordings without depth) keep the extrinsic as given: the paper's pipeline.
+    far objects' lidar centroids miss the object without it. Off by default: on the
+    simulator's held-out seeds it takes a 1 deg error down to 0.1-0.4 deg but leaves the
+    maps as they were (benchmarks/experiment_targets.md), for about 2 s CPU once;
+    ``artmap doctor`` names the error and this switch. Recordings without depth keep the
+    extrinsic as given.
     """
 
     __pydantic_config__ = _STRICT
 
-    enabled: bool = True
+    enabled: bool = False
     frames: int = 30
     every: int = 3
     max_points: int = 30_000

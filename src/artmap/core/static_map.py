@@ -84,7 +84,7 @@ class StaticMap:
 
     @classmethod
     def from_occupancy(
-        cls, grid: OccupancyMap, margin: float = 0.05, occupied_threshold: int = 65
+        cls, grid: OccupancyMap, margin: float = 0.15, occupied_threshold: int = 65
     ) -> StaticMap:
         """Cells of occupancy >= ``occupied_threshold`` [%] (map_server's 0.65), dilated by
         ``margin`` [m] rounded up to whole cells."""

@@ -667,7 +667,8 @@ def _check_extrinsic(ctx: _Context) -> Check:
             f"{text}: the lidar-camera extrinsic looks off by {angle:.1f} deg (about camera "
             f"{axis}) and {100 * fit.shift_m:.1f} cm: correcting it takes the mean relative "
             f"error from {fit.cost_before:.1%} to {fit.cost_after:.1%}; check the TF "
-            f"{ctx.camera_frame} -> {ctx.lidar_frame}"), details)  # fmt: skip
+            f"{ctx.camera_frame} -> {ctx.lidar_frame}, or map with "
+            f"lidar.extrinsic_refinement.enabled: true (docs/calibration.md)"), details)  # fmt: skip
     if abs(med) > 0.1:
         return Check("extrinsic", "warn", f"{text}: a {med:+.2f} m offset between the sensors",
                      details)  # fmt: skip
