@@ -282,7 +282,7 @@ def test_the_default_is_two_processes_unless_a_thread_runs(mcap: Path, tmp_path:
     from artmap.io.recording.prefetch import prefetch_process_available
 
     if not prefetch_process_available():
-        pytest.skip("one core, or not Linux: one process by default")
+        pytest.skip("one core, not Linux, or another thread runs: one process by default")
     res = map_recording(mcap, mapper=inline_mapper(), segmenter=InstanceIdSegmenter(),
                         out_map=tmp_path / "a.yaml")  # fmt: skip
     assert res.reader_process_cpu_s is not None
