@@ -198,7 +198,10 @@ def test_items_larger_than_a_slot_and_a_one_slot_ring(
 
 
 _SLOW_RUN = """
-import os, sys, time
+import os, signal, sys, time
+# Ctrl-C as in a terminal, whatever this test was started from (a shell's background job
+# ignores SIGINT, and its children inherit that: the run would never see the interrupt)
+signal.signal(signal.SIGINT, signal.default_int_handler)
 import artmap.mapper
 from artmap.config import config_from_dict
 from artmap.io.recording import RecordingConfig, map_recording
