@@ -53,6 +53,8 @@ def record(job: tuple[Any, ...]) -> str:
     world, seed, profile, cache = job[:4]
     max_frames = job[4] if len(job) > 4 else None
     out = _path(Path(cache), profile, world, seed)
+    if max_frames is not None and not out.exists():
+        raise SystemExit(f"{out}: not recorded; `record` it (which keeps the whole depth too)")
     frames: list[bytes] = []
 
     def keep(frame: Any, detections: list[Any]) -> None:
