@@ -563,6 +563,101 @@ def _in_mask(pixels: npt.NDArray[np.int64], mask: BoolArray) -> BoolArray:
     return inside
 
 
+def exclusive_camera_masks(
+    masks: list[BoolArray], depth_m: npt.NDArray[np.floating], params: CameraCentroidParams
+) -> list[BoolArray]:
+    """Occlusion reasoning between overlapping masks for the camera centroid: each mask
+    without the overlap pixels its occluder owns.
+
+    Where masks A and B overlap, the depth there is the nearer object's surface (the
+    occluder's); a partly hidden object's mask that bleeds onto its occluder holds the
+    occluder's depth as its nearest dominant cluster, so its camera centroid lands on the
+    occluder. The overlap's pixels belong to the mask whose *own* pixels (outside the
+    overlap) have a median depth nearer to the overlap's median depth; the other mask
+    loses them, unless it would keep fewer than ``params.min_points`` valid pixels. Masks
+    sharing ``params.exclusive_duplicate_iou`` of their pixels or more (one object
+    detected twice), and overlaps with fewer than 5 valid depths on any side, are left
+    alone. Masks that do not overlap (instance-id masks) are returned as they are.
+
+    Args:
+        masks: the detections' (H, W) masks.
+        depth_m: (H, W) depth [m] (0 or NaN: none).
+
+    Returns:
+        One mask per input (the input itself where nothing was taken).
+    """
+    n = len(masks)
+    if n < 2 or not params.exclusive_masks:
+        return list(masks)
+    boxes = [_box(m) for m in masks]
+    valid = np.isfinite(depth_m) & (depth_m > 0)
+    taken: list[BoolArray | None] = [None] * n
+    for i in range(n):  # a few detections per frame: pairs, each on its boxes' intersection
+        for j in range(i + 1, n):
+            bi, bj = boxes[i], boxes[j]
+            if bi is None or bj is None:
+                continue
+            r0, r1 = max(bi[0], bj[0]), min(bi[1], bj[1])
+            c0, c1 = max(bi[2], bj[2]), min(bi[3], bj[3])
+            if r0 >= r1 or c0 >= c1:
+                continue
+            mi, mj = masks[i][r0:r1, c0:c1], masks[j][r0:r1, c0:c1]
+            both = mi & mj
+            shared = int(np.count_nonzero(both))
+            if not shared:
+                continue
+            ni, nj = int(np.count_nonzero(masks[i])), int(np.count_nonzero(masks[j]))
+            if shared >= params.exclusive_duplicate_iou * (ni + nj - shared):
+                continue  # one object, two detections
+            owner = _overlap_owner(masks[i], masks[j], (r0, r1, c0, c1), both, depth_m, valid)
+            if owner is None:
+                continue
+            loser = j if owner == 0 else i
+            full = np.zeros_like(masks[loser])
+            full[r0:r1, c0:c1] = both
+            before = taken[loser]
+            taken[loser] = full if before is None else (before | full)
+    out = []
+    for m, t in zip(masks, taken, strict=True):
+        if t is not None:
+            kept = m & ~t
+            if np.count_nonzero(kept & valid) >= params.min_points:
+                m = kept
+        out.append(m)
+    return out
+
+
+def _box(mask: BoolArray) -> tuple[int, int, int, int] | None:
+    """(row0, row1, col0, col1) of a mask's pixels, half-open; None when empty."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    if not len(rows):
+        return None
+    cols = np.flatnonzero(mask.any(axis=0))
+    return int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1
+
+
+def _overlap_owner(
+    a: BoolArray,
+    b: BoolArray,
+    box: tuple[int, int, int, int],
+    both: BoolArray,
+    depth_m: npt.NDArray[np.floating],
+    valid: BoolArray,
+) -> int | None:
+    """0 when ``a``'s own pixels have the overlap's depth, 1 for ``b``'s; None: too few
+    depths to tell (5 per side)."""
+    r0, r1, c0, c1 = box
+    overlap = np.zeros_like(a)
+    overlap[r0:r1, c0:c1] = both
+    d_overlap = depth_m[overlap & valid]
+    d_a = depth_m[a & ~overlap & valid]
+    d_b = depth_m[b & ~overlap & valid]
+    if min(len(d_overlap), len(d_a), len(d_b)) < 5:
+        return None
+    z = float(np.median(d_overlap))
+    return 0 if abs(float(np.median(d_a)) - z) <= abs(float(np.median(d_b)) - z) else 1
+
+
 def exclusive_lidar_points(
     projection: LidarProjection, masks: list[BoolArray], params: LidarCentroidParams
 ) -> list[LidarProjection]:
