@@ -84,7 +84,6 @@ LIMITS: dict[str, dict[str, Limit]] = {
         "outlier_min_neighbors": Limit(0, 10_000),
         "min_points": Limit(1, 10_000_000),
         "radius_scale": Limit(0, 10, _POS),
-        "exclusive_duplicate_iou": Limit(0, 1),
     },
     "lidar": {
         "min_range": Limit(0, 10_000),  # [m]
@@ -206,14 +205,6 @@ class CameraCentroidParams:
             level, :func:`artmap.core.geometry.level_rotation`, i.e. the footprint on the
             floor, also for a tilted camera: a person's 1.75 m height then does not make
             its radius 0.56 m and swallow a neighbour 0.9 m away).
-        exclusive_masks: where two detections' masks overlap, the overlap's pixels belong
-            to the mask whose own pixels have the overlap's depth (the occluder: an
-            overlap shows the nearer surface) and are taken from the other
-            (:func:`artmap.core.estimation.exclusive_camera_masks`); a partly hidden
-            object's mask that spills onto its occluder then measures the object, not
-            the occluder. ``false`` (the default, as the paper): every mask keeps its pixels.
-        exclusive_duplicate_iou: two masks overlapping by this intersection over union or
-            more are one object detected twice and keep their pixels.
     """
 
     __pydantic_config__ = _STRICT
@@ -226,8 +217,6 @@ class CameraCentroidParams:
     radius_scale: float = 0.5
     radius_axes: Literal["largest", "horizontal"] = "horizontal"
     depth_cluster: DepthClusterParams = field(default_factory=DepthClusterParams)
-    exclusive_masks: bool = False
-    exclusive_duplicate_iou: float = 0.5
 
     def __post_init__(self) -> None:
         _positive(

@@ -22,7 +22,6 @@ from artmap.core.estimation import (
     CentroidEstimate,
     LidarProjection,
     camera_centroid,
-    exclusive_camera_masks,
     exclusive_lidar_points,
     lidar_centroid,
 )
@@ -286,20 +285,17 @@ class ArtifactsMapper:
         )
         observations = []
         margin = self.params.border_margin_px
-        masks = [d.mask for _, d in wanted]
-        own = exclusive_lidar_points(objects, masks, self.params.lidar)
-        if depth is not None:  # the camera's occlusion step between overlapping masks
-            masks = exclusive_camera_masks(masks, depth, self.params.camera)
+        own = exclusive_lidar_points(objects, [d.mask for _, d in wanted], self.params.lidar)
         view = _View(
             frame.T_map_camera, T_map_base, L, self.params.uncertainty, frame.pose_covariance
         )
-        for (i, det), visible, camera_mask in zip(wanted, own, masks, strict=True):
+        for (i, det), visible in zip(wanted, own, strict=True):
             partial = margin > 0 and _touches_border(det.mask, margin)
             if partial and self.params.truncated_views == "drop":
                 self.stats.filtered_truncated += 1
                 outcomes[i] = "truncated"
                 continue
-            x_c = self._camera_centroid(frame, depth, camera_mask, level)
+            x_c = self._camera_centroid(frame, depth, det, level)
             x_l = (
                 lidar_centroid(visible, det.mask, self.params.lidar, projection, level)
                 if len(projection)
@@ -441,12 +437,12 @@ class ArtifactsMapper:
         return up
 
     def _camera_centroid(
-        self, frame: Frame, depth: np.ndarray | None, mask: np.ndarray, level: np.ndarray
+        self, frame: Frame, depth: np.ndarray | None, det: Detection, level: np.ndarray
     ) -> CentroidEstimate | None:
         if depth is None:
             return None
         return camera_centroid(
-            mask, depth, frame.intrinsics, self.params.fusion.min_c, self.params.camera, level
+            det.mask, depth, frame.intrinsics, self.params.fusion.min_c, self.params.camera, level
         )
 
     def _observation(
