@@ -19,6 +19,8 @@ SECTIONS = {
     "camera": params.CameraCentroidParams,
     "lidar": params.LidarCentroidParams,
     "ground": params.GroundParams,
+    "static_map": params.StaticMapParams,
+    "extrinsic_refinement": params.ExtrinsicRefinementParams,
     "fusion": params.FusionParams,
     "manager": params.ManagerParams,
     "uncertainty": params.UncertaintyParams,

@@ -83,7 +83,7 @@ def test_disabled_or_without_both_sensors_it_does_nothing() -> None:
 
 
 def test_bad_values_are_one_config_error() -> None:
-    with pytest.raises(ConfigError, match="frames and every must be >= 1"):
+    with pytest.raises(ConfigError, match=r"extrinsic_refinement\.frames: must be in \[1, "):
         ExtrinsicRefinementParams(frames=0)
     with pytest.raises(ConfigError, match="min_gain"):
         ExtrinsicRefinementParams(min_gain=1.0)

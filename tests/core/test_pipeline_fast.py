@@ -37,14 +37,15 @@ def test_level_rotation_is_geometrys_bit_for_bit(up: np.ndarray) -> None:
     assert np.array_equal(fast, level_rotation(up))
 
 
-def test_without_ground_gives_the_same_arrays() -> None:
+def test_without_ground_gives_the_boolean_masks_arrays() -> None:
     rng = np.random.default_rng(0)
     pts, pix = rng.normal(size=(500, 3)), rng.integers(0, 10_000, 500)
     for ground in (None, np.zeros(500, bool), rng.random(500) < 0.3, np.ones(500, bool)):
         proj = LidarProjection(pts, pix, ground)
-        a, b = pipeline._without_ground(proj), proj.without_ground()
-        assert np.array_equal(a.points_camera, b.points_camera)
-        assert np.array_equal(a.pixels, b.pixels)
+        a = proj.without_ground()
+        keep = np.ones(500, bool) if ground is None else ~ground  # the definition
+        assert np.array_equal(a.points_camera, pts[keep])
+        assert np.array_equal(a.pixels, pix[keep])
         assert a.ground is None or not a.ground.any()
 
 

@@ -141,6 +141,18 @@ LIMITS: dict[str, dict[str, Limit]] = {
         "stable_consistency": Limit(0, 1e6, _POS),  # [mean normalised residual^2 / 3]
         "stable_min_support": Limit(1, 10_000),  # [observations]
     },
+    "static_map": {
+        "margin": Limit(0, 10),  # [m]
+        "occupied_threshold": Limit(1, 100),  # [%]
+    },
+    "extrinsic_refinement": {
+        "frames": Limit(1, 10_000),
+        "every": Limit(1, 10_000),
+        "max_points": Limit(1000, 100_000_000),
+        "max_angle_deg": Limit(0, 30, _POS),  # [deg]
+        "max_shift_m": Limit(0, 1),  # [m]
+        "min_gain": Limit(0, 0.99),  # [fraction of the depth residual]
+    },
     "mapper": {
         "min_score": Limit(0, 1),
         "border_margin_px": Limit(0, 100_000),  # [px]
@@ -289,11 +301,7 @@ class StaticMapParams:
     occupied_threshold: int = 65
 
     def __post_init__(self) -> None:
-        _non_negative("static_map", margin=self.margin)
-        if not 1 <= self.occupied_threshold <= 100:
-            raise ConfigError(
-                f"static_map.occupied_threshold: must be 1..100 [%], got {self.occupied_threshold}"
-            )
+        _check_limits("static_map", self)
 
 
 @dataclass(frozen=True)
@@ -308,11 +316,11 @@ class ExtrinsicRefinementParams:
     ``max_shift_m``, on at most ``max_points`` returns that fall on depth, an even
     stride of them: on the simulated warehouse's first 90 frames, seed 1, 30k returns fit
     the true rotation to 0.18 deg in 2.2 s CPU, 400k to 0.15 deg in 11.6 s) is fitted once,
-    and applied to every
-    later frame if it lowers the truncated relative depth residual by ``min_gain`` (a
-    fraction) or more (3 %: on the six tuning runs a fit given the true extrinsic lowered
-    it by 0-1 %, one given a 1 deg error by 12-19 %). A degree of rotation error moves a lidar return 35 cm at 20 m, so
-    far objects' lidar centroids miss the object without it. Off by default: on the
+    and applied to every later frame if it lowers the truncated relative depth residual by
+    ``min_gain`` (a fraction) or more (3 %: on the six tuning runs a fit given the true
+    extrinsic lowered it by 0-1 %, one given a 1 deg error by 12-19 %). A degree of
+    rotation error moves a lidar return 35 cm at 20 m, so far objects' lidar centroids miss
+    the object without it. Off by default: on the
     simulator's held-out seeds it takes a 1 deg error down to 0.1-0.4 deg but leaves the
     maps as they were (benchmarks/experiment_targets.md), for about 2 s CPU once;
     ``artmap doctor`` names the error and this switch. Recordings without depth keep the
@@ -330,18 +338,7 @@ class ExtrinsicRefinementParams:
     min_gain: float = 0.03
 
     def __post_init__(self) -> None:
-        _non_negative(
-            "extrinsic_refinement", max_angle_deg=self.max_angle_deg, max_shift_m=self.max_shift_m
-        )
-        if self.frames < 1 or self.every < 1 or self.max_points < 1000:
-            raise ConfigError(
-                "extrinsic_refinement: frames and every must be >= 1 and max_points >= 1000, "
-                f"got {self.frames}, {self.every}, {self.max_points}"
-            )
-        if not 0.0 <= self.min_gain < 1.0:
-            raise ConfigError(
-                f"extrinsic_refinement.min_gain: must be in [0, 1), got {self.min_gain}"
-            )
+        _check_limits("extrinsic_refinement", self)
 
 
 #: (horizontal, vertical) angular steps [deg] of common scanners, for

@@ -149,18 +149,6 @@ def _level_rotation(up: Vec3) -> Mat9:
     return (y1 * z2 - y2 * z1, y2 * z0 - y0 * z2, y0 * z1 - y1 * z0, y0, y1, y2, z0, z1, z2)
 
 
-def _without_ground(projection: LidarProjection) -> LidarProjection:
-    """``projection.without_ground()``, the same arrays: indexing by ``np.flatnonzero``
-    and ``take`` is several times faster than a boolean mask on an (M, 3) array."""
-    ground = projection.ground
-    if ground is None or not ground.any():
-        return projection
-    keep = np.flatnonzero(~ground)
-    return LidarProjection(
-        projection.points_camera.take(keep, axis=0), projection.pixels.take(keep)
-    )
-
-
 class _View:
     """One frame's poses as Python floats, for its observations: the camera pose (R, t),
     the level rotation ``L``, the robot base (view angle, Eq. 6) and the pose noise."""
@@ -277,7 +265,7 @@ class ArtifactsMapper:
         # the horizontal of this view (a tilted camera's too)
         L = _level_rotation(_vec3(up))
         level = np.array(L).reshape(3, 3)
-        objects = _without_ground(projection)
+        objects = projection.without_ground()
         T_map_base = (
             frame.T_map_base
             if frame.T_map_base is not None
