@@ -44,3 +44,27 @@ def test_the_public_names_still_resolve() -> None:
 def test_import_cli_leaves_out_what_no_command_needs_at_start() -> None:
     loaded = _modules_after("import artmap.cli.main")
     assert not [m for m in HEAVY_FOR_THE_CLI if m in loaded]
+
+
+def test_import_cli_does_not_load_numba() -> None:
+    # the ONNX backend and the letterbox (numba kernels) are imported when first used
+    loaded = _modules_after("import artmap.cli.main")
+    assert "numba" not in loaded
+    assert "artmap.perception.onnx_backend" not in loaded
+
+
+def test_the_perception_names_resolve_lazily() -> None:
+    loaded = _modules_after(
+        "import artmap.perception as p\n"
+        "from artmap.perception.letterbox import Letterbox, letterbox\n"
+        "from artmap.perception.onnx_backend import OnnxSegmenter\n"
+        "import artmap.perception.postprocess\n"  # binds the package's submodule names
+        "assert p.letterbox is letterbox and p.Letterbox is Letterbox\n"
+        "assert p.OnnxSegmenter is OnnxSegmenter\n"
+        "from artmap.perception import letterbox as f, postprocess\n"
+        "assert f is letterbox and postprocess.__name__ == 'artmap.perception.postprocess'\n"
+        "assert set(p.__all__) <= set(dir(p))\n"
+        "assert p.available_segmenters() == ['instance-ids', 'null', 'onnx', 'ultralytics']\n"
+        "assert type(p.build_segmenter('null')).__name__ == 'NullSegmenter'\n"
+    )
+    assert "numba" in loaded  # the ONNX backend was imported: its kernels' module

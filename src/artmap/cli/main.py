@@ -17,18 +17,27 @@ import time
 from pathlib import Path
 from typing import Annotated
 
-import typer
-import yaml
-from rich.console import Console
-from rich.markup import escape
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-from rich.table import Table
+from artmap import _startup
 
-from artmap.cli.options import load_cli_config as _load
-from artmap.config import dump_config, load_config
-from artmap.core.types import SensorSetup
-from artmap.errors import ArtmapError
-from artmap.io.output import write_run_files
+with _startup.gc_paused():  # objects that live on: collecting them is wasted start-up time
+    import typer
+    import yaml
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+    )
+    from rich.table import Table
+
+    from artmap.cli.options import load_cli_config as _load
+    from artmap.config import dump_config, load_config
+    from artmap.core.types import SensorSetup
+    from artmap.errors import ArtmapError
+    from artmap.io.output import write_run_files
 
 app = typer.Typer(
     name="artmap",
@@ -345,7 +354,8 @@ def _register_commands() -> None:
     ui_commands.register(app, console)
 
 
-_register_commands()
+with _startup.gc_paused():
+    _register_commands()
 
 
 # ----------------------------------------------------------------------------- entry

@@ -18,6 +18,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from artmap import _startup
 from artmap.cli.map_batch import MapJob, expand_recordings, map_many, output_folders
 from artmap.cli.map_batch import run_info as _run_info
 from artmap.cli.map_batch import write_occupancy as _write_occupancy
@@ -309,10 +310,11 @@ def _map(
     prefetch_process: bool | None = None,
 ) -> Any:
     """``map_recording`` with a progress bar: the recording mapped into ``map_path``."""
-    from artmap.io.recording import map_recording
-    from artmap.mapper import Mapper
+    with _startup.gc_paused():  # start-up: objects that live on (artmap._startup)
+        from artmap.io.recording import map_recording
+        from artmap.mapper import Mapper
 
-    mapper = Mapper(cfg, frame_id=rec_cfg.frames.map)
+        mapper = Mapper(cfg, frame_id=rec_cfg.frames.map)
     with _mapping_progress() as on_progress:
         return map_recording(
             recording, mapper=mapper, segmenter=seg, recording=rec_cfg, out_map=map_path,

@@ -100,7 +100,9 @@ def register_segmenter(name: str, *, replace: bool = False) -> Callable[[F], F]:
         raise ConfigError("register_segmenter: the name must not be empty")
 
     def decorator(factory: F) -> F:
-        taken = key in _LAZY or (key in _REGISTRY and _REGISTRY[key] is not factory)
+        target = f"{getattr(factory, '__module__', '')}:{getattr(factory, '__qualname__', '')}"
+        lazy = key in _LAZY and _LAZY[key] != target  # a lazy entry's module registers itself
+        taken = lazy or (key in _REGISTRY and _REGISTRY[key] is not factory)
         if taken and not replace:
             raise ConfigError(f"segmenter {key!r} is already registered")
         _LAZY.pop(key, None)
@@ -273,3 +275,5 @@ def check_fraction(option: str, value: float) -> float:
 
 register_lazy_segmenter("instance-ids", "artmap.perception.instance_ids:InstanceIdSegmenter",
                         reads_ids=True)  # fmt: skip
+# numba (its letterbox and mask decoding kernels): imported when built, not by `artmap --help`
+register_lazy_segmenter("onnx", "artmap.perception.onnx_backend:OnnxSegmenter")

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from artmap import _startup
 from artmap.core.types import Artifact, CameraIntrinsics
 from artmap.io.recording.assemble import (
     ODOMETRY,
@@ -293,6 +294,7 @@ def map_recording(
             that point is saved to ``out_map`` first).
     """
     t0 = time.perf_counter()
+    _startup.wait_numba()  # an earlier run's set-up thread: none runs at the fork below
     cfg = recording or RecordingConfig()
     out_map = Path(out_map)
     want_ids = hasattr(segmenter, "update_labels")
@@ -583,6 +585,7 @@ def _run(
         except OSError as exc:  # no memory for the ring, no process left (EAGAIN)
             log.warning("cannot start the reading process (%s); reading in this one", exc)
             source, prefetch_process = source.source, False
+    _startup.warm_numba()  # while the static map is read and the first frame comes
     try:
         _give_static_map(mapper, reader.path, topics, cfg.frames.map)
         out = _MarkerOutput(markers_path, cfg.frames.map)
