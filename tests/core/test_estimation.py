@@ -246,6 +246,52 @@ def test_lidar_points_outside_the_image_or_range_are_dropped(K: CameraIntrinsics
     assert proj.pixels[0] == 240 * 640 + 320  # (319.5, 239.5) rounds to column 320, row 240
 
 
+def exact_projection(
+    pts: np.ndarray, R: np.ndarray, t: np.ndarray, K: CameraIntrinsics, p: LidarCentroidParams
+) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. (2) in numpy, the kernel's arithmetic in the kernel's order, every test exact."""
+    x, y, z = pts[:, 0], pts[:, 1], pts[:, 2]
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        r2 = x * x + y * y + z * z
+        zc = x * R[2, 0] + y * R[2, 1] + z * R[2, 2] + t[2]
+        xc = x * R[0, 0] + y * R[0, 1] + z * R[0, 2] + t[0]
+        yc = x * R[1, 0] + y * R[1, 1] + z * R[1, 2] + t[1]
+        col = np.floor(K.fx * xc / zc + K.cx + 0.5)
+        row = np.floor(K.fy * yc / zc + K.cy + 0.5)
+        keep = (r2 >= p.min_range**2) & (r2 <= p.max_range**2) & (zc > p.min_z)
+        keep &= (col >= 0) & (col < K.width) & (row >= 0) & (row < K.height)
+    pix = row[keep].astype(np.int64) * K.width + col[keep].astype(np.int64)
+    return np.stack([xc, yc, zc], axis=1)[keep], pix
+
+
+def test_scan_projection_keeps_exactly_the_points_of_the_exact_test(K: CameraIntrinsics) -> None:
+    # columns u = fx x / z + cx: a point is in the image when -0.5 <= u < 639.5 (rounded)
+    p = LidarCentroidParams()
+    z = 2.0
+    u = np.array([-0.49, -0.51, -1.4, -1.6, 639.49, 639.51, 640.4, 640.6, 320.0])
+    hand = np.stack([(u - K.cx) * z / K.fx, np.zeros_like(u), np.full_like(u, z)], axis=1)
+    proj = LidarProjection.from_scan(hand, np.eye(4), K, p)
+    assert proj.pixels.tolist() == [240 * 640 + c for c in (0, 639, 320)]
+    # a scan all around, many returns within two pixels of the image's sides, NaN and inf
+    rng = np.random.default_rng(3)
+    n = 20000
+    pts = rng.normal(0.0, 1.0, (n, 3)) * rng.uniform(0.1, 60.0, (n, 1))
+    edge = rng.random(n) < 0.3
+    u_edge = np.where(rng.random(n) < 0.5, -0.5, 639.5) + rng.uniform(-2.0, 2.0, n)
+    pts[edge, 0] = (u_edge[edge] - K.cx) * pts[edge, 2] / K.fx
+    pts[rng.random(n) < 0.01, 1] = np.nan
+    pts[rng.random(n) < 0.005, 0] = np.inf
+    c, s = np.cos(0.3), np.sin(0.3)
+    T = np.eye(4)
+    T[:3, :3] = [[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]
+    T[:3, 3] = (0.03, -0.12, -0.06)
+    proj = LidarProjection.from_scan(pts, T, K, p)
+    want_pts, want_pix = exact_projection(pts, T[:3, :3], T[:3, 3], K, p)
+    assert len(want_pix) > 1000
+    np.testing.assert_array_equal(proj.points_camera, want_pts)
+    np.testing.assert_array_equal(proj.pixels, want_pix)
+
+
 def test_no_lidar_points_in_mask_gives_none(K: CameraIntrinsics) -> None:
     pts_l, T = lidar_scene(K)
     proj = LidarProjection.from_scan(pts_l, T, K, LidarCentroidParams())

@@ -301,10 +301,12 @@ def _radius_counts(
             for o in range(n_rng):
                 # a column of cells without a branch per point (an unpredictable branch
                 # costs more than the few extra tests), the cap checked after each column
-                for q in range(start[kk + ranges[o, 0]], start[kk + ranges[o, 1]]):
-                    ddx = sp[3 * q] - px
-                    ddy = sp[3 * q + 1] - py
-                    ddz = sp[3 * q + 2] - pz
+                q0 = np.uint64(3 * start[kk + ranges[o, 0]])
+                q1 = np.uint64(3 * start[kk + ranges[o, 1]])
+                for q in range(q0, q1, 3):  # unsigned: no wraparound checks
+                    ddx = sp[q] - px
+                    ddy = sp[q + np.uint64(1)] - py
+                    ddz = sp[q + np.uint64(2)] - pz
                     count += np.int64(ddx * ddx + ddy * ddy + ddz * ddz <= r2)
                 if count >= cap:
                     break
@@ -925,17 +927,17 @@ def camera_cloud_stats(
         # indexed directly, a larger one (a mask bleeding onto a wall metres behind) wraps;
         # neighbouring pixels stay in neighbouring slots (no scattering hash), and the
         # table (>= the points) is at most half full: nvox <= v_max
-        tmask = t_max - 1
+        tmask = np.uint64(t_max - 1)
         for j in range(m):
             x, y, zf = pts[3 * j], pts[3 * j + 1], pts[3 * j + 2]
             # x >= the min > ox, so x - ox >= 0: truncation is the floor
             key = (np.int64((x - ox) * inv) * n1 + np.int64((y - oy) * inv)) * n2 + np.int64(
                 (zf - oz) * inv
             )
-            s = key & tmask
+            s = np.uint64(key) & tmask  # unsigned: no negative-index wraparound check
             e = tkey[s]
             while e >= 0 and (e >> _VID_BITS) != key:
-                s = (s + 1) & tmask
+                s = (s + np.uint64(1)) & tmask
                 e = tkey[s]
             if e >= 0:
                 vid = e & ((1 << _VID_BITS) - 1)
@@ -946,7 +948,7 @@ def camera_cloud_stats(
                 vid = nvox
                 nvox += 1
                 tkey[s] = (key << _VID_BITS) | vid
-                vslot[vid] = s
+                vslot[vid] = np.int64(s)
                 vcnt[vid] = 0
                 cent_all[3 * vid] = 0.0
                 cent_all[3 * vid + 1] = 0.0
@@ -1015,11 +1017,19 @@ def project_scan(
     A point is kept when ``min_r2 <= |p|^2 <= max_r2`` (NaN fails), its camera-frame
     ``z > min_z`` and its rounded pixel ``floor(u + 0.5), floor(v + 0.5)`` is inside
     the image. Returns the (M, 3) camera-frame points and their (M,) linear pixel index.
+
+    A point in front of the camera whose column is more than a pixel left or right of the
+    image (``fx x < -(cx + 1.5) z`` or ``fx x > (width - cx + 0.5) z``: most of a 360-degree
+    scan's front half) is dropped before the divisions. Rounding cannot move a column by a
+    pixel, and a comparison with NaN or an overflowed bound fails (the point then takes the
+    exact test), so the same points are kept as by the exact test alone.
     """
     n = points.shape[0]
     out = np.empty((n, 3))
     pix = np.empty(n, dtype=np.int64)
     m = 0
+    quick = fx > 0.0 and min_z >= 0.0  # the bounds below assume z > 0 and fx > 0
+    c_lo, c_hi = -(cx + 1.5), width - cx + 0.5
     for i in range(n):
         x, y, z = points[i, 0], points[i, 1], points[i, 2]
         r2 = x * x + y * y + z * z
@@ -1029,6 +1039,10 @@ def project_scan(
         if not zc > min_z:
             continue
         xc = x * R[0, 0] + y * R[0, 1] + z * R[0, 2] + t[0]
+        if quick:
+            a = fx * xc
+            if a < c_lo * zc or a > c_hi * zc:
+                continue
         yc = x * R[1, 0] + y * R[1, 1] + z * R[1, 2] + t[1]
         col = np.floor(fx * xc / zc + cx + 0.5)
         row = np.floor(fy * yc / zc + cy + 0.5)
