@@ -25,7 +25,10 @@ segmenter, so no network is timed):
    map (``--sizes``): the recording's first ``--frames`` frames mapped again and again by
    a mapper whose manager already holds N artifacts (random, 1 km x 1 km, half stable);
    per frame, the time in ``process`` minus the time in the estimation kernels, CPU-time
-   medians (the manager's share printed beside it).
+   medians (the manager's share printed beside it, and the ground returns' removal,
+   ``LidarProjection.without_ground``: per-point work that counts as overhead here); with
+   ``--against SRC`` this part runs ``--repeat`` times for this tree and for ``SRC``,
+   alternating, each run a fresh process, and prints the medians of both side by side.
 
 Run: ``python benchmarks/bench_pipeline.py office.mcap`` (``--skip-e2e`` for the in-process
 parts only, ``--only-e2e`` for the end-to-end runs and start-up only, ``--sizes 100,10000`` for
@@ -35,6 +38,7 @@ fewer sizes, ``--against /tmp/before/src`` to compare with another tree).
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import statistics
@@ -317,8 +321,11 @@ def frames_of(path: Path, n: int) -> list[tuple[Any, list[Any]]]:
     return out
 
 
-def process_overhead(path: Path, sizes: list[int], n_frames: int, rounds: int) -> None:
-    """``Mapper.process`` minus its estimation kernels, per frame, at each map size."""
+def process_overhead(
+    path: Path, sizes: list[int], n_frames: int, rounds: int, as_json: bool = False
+) -> None:
+    """``Mapper.process`` minus its estimation kernels, per frame, at each map size
+    (``as_json``: also one last line ``{size: [overhead, manager, without_ground]}`` [ms])."""
     import artmap.core.pipeline as pipeline
 
     here = Path(__file__).resolve().parent
@@ -331,19 +338,24 @@ def process_overhead(path: Path, sizes: list[int], n_frames: int, rounds: int) -
     est = {"t": 0.0}
     clock = time.thread_time
 
-    def counted(fn: Callable[..., Any]) -> Callable[..., Any]:
+    def counted(fn: Callable[..., Any], acc: dict[str, float] = est) -> Callable[..., Any]:
         def run(*a: Any, **k: Any) -> Any:
             t0 = clock()
             try:
                 return fn(*a, **k)
             finally:
-                est["t"] += clock() - t0
+                acc["t"] += clock() - t0
 
         return run
 
     for name in ("camera_centroid", "lidar_centroid", "exclusive_lidar_points"):
         setattr(pipeline, name, counted(getattr(pipeline, name)))
     pipeline.LidarProjection.from_scan = staticmethod(counted(pipeline.LidarProjection.from_scan))  # type: ignore[method-assign]
+    ground = {"t": 0.0}  # without_ground: inside the overhead, shown beside it
+    proj = pipeline.LidarProjection
+    proj.without_ground = counted(proj.without_ground, ground)  # type: ignore[method-assign]
+    got: dict[Any, Any] = {}
+    digest = hashlib.sha256()
     for size in sizes:
         rng = np.random.default_rng(0)
         pos = rng.random((size, 3)) * bm.EXTENT + np.array([200.0, 200.0, 0.0])
@@ -353,31 +365,77 @@ def process_overhead(path: Path, sizes: list[int], n_frames: int, rounds: int) -
         mapper = _mapper()
         mapper.manager = bm.build_from(truth, rng)  # N artifacts, half stable (not timed)
         mgr = {"t": 0.0}
-        update = mapper.manager.update
-
-        def timed_update(obs: Any, update: Any = update, mgr: Any = mgr) -> Any:
-            t0 = clock()
-            try:
-                return update(obs)
-            finally:
-                mgr["t"] += clock() - t0
-
-        mapper.manager.update = timed_update  # type: ignore[method-assign]
+        mapper.manager.update = counted(mapper.manager.update, mgr)  # type: ignore[method-assign]
         per: list[float] = []
         per_mgr: list[float] = []
+        per_ground: list[float] = []
         for k in range(rounds + 1):
             for frame, dets in frames:
-                est["t"] = mgr["t"] = 0.0
+                est["t"] = mgr["t"] = ground["t"] = 0.0
                 t0 = clock()
-                mapper.process(frame, dets, on_error="skip")
+                obs = mapper.process(frame, dets, on_error="skip")
                 total = clock() - t0
+                digest.update(_fingerprint(obs))
                 if k:  # the first round warms up
                     per.append(1e3 * (total - est["t"]))
                     per_mgr.append(1e3 * mgr["t"])
+                    per_ground.append(1e3 * ground["t"])
         over = statistics.median(per)
+        got[size] = [over, statistics.median(per_mgr), statistics.median(per_ground)]
         print(f"{size:>7d} artifacts ({len(mapper.manager)} after): overhead "
-              f"{over:.3f} ms/frame (manager {statistics.median(per_mgr):.3f} ms); target "
-              f"<= 0.5 ms: {'met' if over <= 0.5 else 'missed'}")  # fmt: skip
+              f"{over:.3f} ms/frame (manager {got[size][1]:.3f} ms, without_ground "
+              f"{got[size][2]:.3f} ms); target <= 0.5 ms: "
+              f"{'met' if over <= 0.5 else 'missed'}")  # fmt: skip
+        digest.update(_fingerprint(mapper.finalize()))
+    got["outputs"] = digest.hexdigest()[:16]
+    print(f"the observations and maps, sha256: {got['outputs']}")
+    if as_json:
+        print(json.dumps(got))
+
+
+def _fingerprint(items: list[Any]) -> bytes:
+    """The exact bytes of observations or artifacts: every field, floats as hex."""
+
+    def one(v: Any) -> str:
+        if isinstance(v, np.ndarray):
+            return v.dtype.str + v.tobytes().hex()
+        if isinstance(v, float):
+            return v.hex()
+        if isinstance(v, (frozenset, set)):
+            return repr(sorted(map(str, v)))
+        return repr(v)
+
+    return "".join(one(getattr(x, f)) + "|" for x in items for f in x.__dataclass_fields__).encode()
+
+
+def overhead_against(args: argparse.Namespace, sizes: list[int]) -> None:
+    """The overhead part for this tree and ``args.against``, alternating, ``args.repeat``
+    fresh processes each; medians over the runs of each run's medians."""
+    cmd = [sys.executable, __file__, str(args.recording), "--only", "overhead", "--json",
+           "--sizes", args.sizes, "--frames", str(args.frames), "--rounds", str(args.rounds)]  # fmt: skip
+    trees = {
+        "this tree": None,
+        f"against {args.against}": {**os.environ, "PYTHONPATH": args.against},
+    }
+    runs: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for k in range(args.repeat):
+        for name, env in trees.items():
+            load = os.getloadavg()[0]
+            out = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True).stdout
+            runs[name].append(json.loads(out.strip().splitlines()[-1]))
+            row = ", ".join(f"{n}: {v[0]:.3f} (manager {v[1]:.3f})"
+                            for n, v in runs[name][-1].items() if n != "outputs")  # fmt: skip
+            print(f"run {k} {name}: overhead [ms/frame] {row} (load before: {load:.2f})")
+    print("\nmedians over the runs, ms per frame: overhead / manager / without_ground")
+    for size in sizes:
+        cells = []
+        for name in trees:
+            v = [statistics.median(r[str(size)][i] for r in runs[name]) for i in range(3)]
+            cells.append(f"{name} {v[0]:.3f} / {v[1]:.3f} / {v[2]:.3f}")
+        print(f"{size:>7d} artifacts: " + "; ".join(cells))
+    outputs = {r["outputs"] for rs in runs.values() for r in rs}
+    print("the observations and maps of every run: " +
+          ("the same" if len(outputs) == 1 else f"DIFFERENT ({sorted(outputs)})"))  # fmt: skip
 
 
 def main() -> None:
@@ -391,12 +449,15 @@ def main() -> None:
     ap.add_argument("--against", metavar="SRC", help="also run another tree's src (PYTHONPATH)")
     ap.add_argument("--only-e2e", action="store_true", help="only the end-to-end runs")
     ap.add_argument("--only", choices=("stages", "stages-two", "overhead"), help=argparse.SUPPRESS)
+    ap.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.only in ("stages", "stages-two"):
         return stage_split(args.recording, two=args.only == "stages-two")
     if args.only == "overhead":
         sizes = [int(s) for s in args.sizes.split(",")]
-        return process_overhead(args.recording, sizes, args.frames, args.rounds)
+        if args.against and not args.json:
+            return overhead_against(args, sizes)
+        return process_overhead(args.recording, sizes, args.frames, args.rounds, args.json)
     print(f"{os.cpu_count()} CPUs; load average now {os.getloadavg()[0]:.2f}")
     if not args.skip_e2e:
         end_to_end(args.recording, args.repeat, args.against)

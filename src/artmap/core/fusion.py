@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -147,6 +148,21 @@ def _xyz(v: FloatArray) -> Vec3:
     return x, y, z
 
 
+class Fused6(NamedTuple):
+    """:class:`FusedEstimate` on Python floats: the centroid as ``(x, y, z)`` and the
+    covariance as its upper triangle ``(xx, xy, xz, yy, yz, zz)`` (None: unknown); what
+    :meth:`ArtifactsMapper.process <artmap.core.pipeline.ArtifactsMapper.process>` uses per
+    detection (no numpy call, no frozen dataclass)."""
+
+    centroid: Vec3
+    radius: float
+    distance: float
+    sensors: frozenset[Sensor]
+    weight: float
+    cross_radius: float
+    covariance: Sym6 | None
+
+
 def fuse_information6(
     camera: CentroidEstimate | None,
     lidar: CentroidEstimate | None,
@@ -156,21 +172,53 @@ def fuse_information6(
     params: FusionParams,
 ) -> FusedEstimate | None:
     """:func:`fuse_information` with the covariances as upper triangles ``(xx, xy, xz,
-    yy, yz, zz)`` (Python floats: no numpy call per detection beyond the result's arrays)."""
-    if setup is SensorSetup.CAMERA:
-        return _single(camera, _CAMERA, 1.0, cov_camera)
-    if setup is SensorSetup.LIDAR:
-        return _single(lidar, _LIDAR, 0.0, cov_lidar)
+    yy, yz, zz)``; :func:`fuse_information_floats` as a :class:`FusedEstimate`."""
     x_c = None if camera is None else _xyz(camera.centroid)
+    x_l = None if lidar is None else _xyz(lidar.centroid)
+    f = fuse_information_floats(camera, lidar, x_c, x_l, cov_camera, cov_lidar, setup, params)
+    if f is None:
+        return None
+    if f.sensors is _BOTH:
+        centroid = np.array(f.centroid)
+    else:  # one estimate alone: its own centroid array, as before
+        centroid = (camera if f.sensors is _CAMERA else lidar).centroid  # type: ignore[union-attr]
+    return FusedEstimate(
+        centroid,
+        f.radius,
+        f.distance,
+        f.sensors,
+        f.weight,
+        f.cross_radius,
+        None if f.covariance is None else sym3(f.covariance),
+    )
+
+
+def fuse_information_floats(
+    camera: CentroidEstimate | None,
+    lidar: CentroidEstimate | None,
+    x_c: Vec3 | None,
+    x_l: Vec3 | None,
+    cov_camera: Sym6 | None,
+    cov_lidar: Sym6 | None,
+    setup: SensorSetup,
+    params: FusionParams,
+) -> Fused6 | None:
+    """:func:`fuse_information` on Python floats: ``x_c`` / ``x_l`` the centroids of
+    ``camera`` / ``lidar`` as floats (None with their estimate), the covariances as upper
+    triangles; the result as a :class:`Fused6`."""
+    if setup is SensorSetup.CAMERA:
+        return _single6(camera, x_c, _CAMERA, 1.0, cov_camera)
+    if setup is SensorSetup.LIDAR:
+        return _single6(lidar, x_l, _LIDAR, 0.0, cov_lidar)
     d_c = 0.0 if x_c is None else _norm(x_c)
     if camera is not None and d_c < params.min_c:
         camera = None
     if camera is None or cov_camera is None:
-        return _single(lidar, _LIDAR, 0.0, cov_lidar)
-    if lidar is None or cov_lidar is None:
-        return _single(camera, _CAMERA, 1.0, cov_camera, d_c)
+        return _single6(lidar, x_l, _LIDAR, 0.0, cov_lidar)
     assert x_c is not None
-    x_l = _xyz(lidar.centroid)
+    if lidar is None or cov_lidar is None:
+        return _single6(camera, x_c, _CAMERA, 1.0, cov_camera, d_c)
+    assert x_l is not None
     dx, dy, dz = x_c[0] - x_l[0], x_c[1] - x_l[1], x_c[2] - x_l[2]
     M = sym_inverse(*sym_add(cov_camera, cov_lidar))  # None: not positive definite
     if M is None:
@@ -182,8 +230,8 @@ def fuse_information6(
         # its own nearest cluster; the lidar's few points in a mask are the ones that
         # fall on the wall behind), beyond it the nearer of the two
         if d_c <= params.max_c or d_c <= _norm(x_l):
-            return _single(camera, _CAMERA, 1.0, cov_camera, d_c)
-        return _single(lidar, _LIDAR, 0.0, cov_lidar)
+            return _single6(camera, x_c, _CAMERA, 1.0, cov_camera, d_c)
+        return _single6(lidar, x_l, _LIDAR, 0.0, cov_lidar)
     if M is None:
         xa, Pa = information_fusion(
             camera.centroid, sym3(cov_camera), lidar.centroid, sym3(cov_lidar)
@@ -196,10 +244,35 @@ def fuse_information6(
     w = tl / (tc + tl) if tc + tl > 0 else 0.5
     radius = w * camera.radius + (1.0 - w) * lidar.radius
     cross = w * camera.cross_radius + (1.0 - w) * lidar.cross_radius
-    return FusedEstimate(np.array(x), radius, d_c, _BOTH, w, cross, sym3(P))
+    return Fused6(x, radius, d_c, _BOTH, w, cross, P)
 
 
-def surface_shift(estimate: FusedEstimate, params: FusionParams) -> float:
+def _single6(
+    est: CentroidEstimate | None,
+    x: Vec3 | None,
+    sensors: frozenset[Sensor],
+    weight: float,
+    covariance: Sym6 | None = None,
+    distance: float | None = None,
+) -> Fused6 | None:
+    """``est`` alone (``x``: its centroid as floats); ``distance``: its norm when known."""
+    if est is None or x is None:
+        return None
+    d = _norm(x) if distance is None else distance
+    return Fused6(x, est.radius, d, sensors, weight, est.cross_radius, covariance)
+
+
+def consistent3(
+    x_c: Vec3, x_l: Vec3, radius_c: float, radius_l: float, params: FusionParams
+) -> bool:
+    """:func:`consistent` of two centroids given as floats (with their radii)."""
+    if params.consistency_gate is None:
+        return True
+    d = _norm((x_c[0] - x_l[0], x_c[1] - x_l[1], x_c[2] - x_l[2]))
+    return d <= params.consistency_gate + max(radius_c, radius_l)
+
+
+def surface_shift(estimate: FusedEstimate | Fused6, params: FusionParams) -> float:
     """How far the surface correction moves ``estimate`` away from the camera [m]:
     ``min(surface_offset * cross_radius, surface_offset_max)`` (``FusionParams``)."""
     return min(params.surface_offset * estimate.cross_radius, params.surface_offset_max)
@@ -213,11 +286,11 @@ def consistent(
     True when either is missing or the gate is off; otherwise whether
     ``|X_C - X_L| <= consistency_gate + max(rho_C, rho_L)`` (camera frame, metres).
     """
-    if camera is None or lidar is None or params.consistency_gate is None:
+    if camera is None or lidar is None:
         return True
-    c, li = _xyz(camera.centroid), _xyz(lidar.centroid)
-    d = _norm((c[0] - li[0], c[1] - li[1], c[2] - li[2]))
-    return d <= params.consistency_gate + max(camera.radius, lidar.radius)
+    return consistent3(
+        _xyz(camera.centroid), _xyz(lidar.centroid), camera.radius, lidar.radius, params
+    )
 
 
 def _single(

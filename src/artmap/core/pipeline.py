@@ -11,7 +11,7 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -27,10 +27,10 @@ from artmap.core.estimation import (
 )
 from artmap.core.extrinsic_refinement import IDENTITY, ExtrinsicRefiner, make_refiner
 from artmap.core.fusion import (
-    FusedEstimate,
-    consistent,
+    Fused6,
+    consistent3,
     fuse,
-    fuse_information6,
+    fuse_information_floats,
     surface_shift,
 )
 from artmap.core.geometry import (
@@ -294,38 +294,52 @@ class ArtifactsMapper:
                     self.stats.lidar_ground_fallbacks += 1
                 else:
                     self.stats.lidar_filter_fallbacks += 1
-            if self.params.sensors is SensorSetup.FUSION and not consistent(
-                x_c, x_l, self.params.fusion
+            c = None if x_c is None else _vec3(x_c.centroid)
+            li = None if x_l is None else _vec3(x_l.centroid)
+            if (
+                self.params.sensors is SensorSetup.FUSION
+                and x_c is not None
+                and x_l is not None
+                and c is not None
+                and li is not None
+                and not consistent3(c, li, x_c.radius, x_l.radius, self.params.fusion)
             ):
                 self.stats.inconsistent += 1  # the sensors saw different things
                 outcomes[i] = "inconsistent"
                 continue
-            fused = self._fuse(frame, x_c, x_l)
+            fused = self._fuse(frame, (x_c, x_l), (c, li))
             if fused is None:
                 self.stats.no_estimate += 1
                 outcomes[i] = "no_estimate"
                 continue
             outcomes[i] = "observation"
-            observations.append(self._observation(frame, det, fused, (x_c, x_l), view, partial, i))
+            observations.append(self._observation(frame, det, fused, (c, li), view, partial, i))
         return observations
 
     # ------------------------------------------------------------------ steps
     def _fuse(
-        self, frame: Frame, x_c: CentroidEstimate | None, x_l: CentroidEstimate | None
-    ) -> FusedEstimate | None:
+        self,
+        frame: Frame,
+        estimates: tuple[CentroidEstimate | None, CentroidEstimate | None],
+        centroids: tuple[Vec3 | None, Vec3 | None],
+    ) -> Fused6 | None:
         """Eq. (4)-(5) (``fusion.mode: paper``) or fusion by information, with the fused
         centroid's covariance (camera frame; for the paper's bands ``xi^2 S_C + (1 - xi)^2
-        S_L``)."""
+        S_L``); ``estimates``: (X_C, X_L), ``centroids``: their centroids as floats."""
+        x_c, x_l = estimates
+        c, li = centroids
         u = self.params.uncertainty
         cov_c = (
             None
-            if x_c is None
-            else camera_covariance6(_vec3(x_c.centroid), _extents(x_c), frame.intrinsics.fx, u)
+            if x_c is None or c is None
+            else camera_covariance6(c, _extents(x_c), frame.intrinsics.fx, u)
         )
-        cov_l = None if x_l is None else lidar_covariance6(_vec3(x_l.centroid), _extents(x_l), u)
+        cov_l = None if x_l is None or li is None else lidar_covariance6(li, _extents(x_l), u)
         fusion = self.params.fusion
         if fusion.mode == "information":
-            return fuse_information6(x_c, x_l, cov_c, cov_l, self.params.sensors, fusion)
+            return fuse_information_floats(
+                x_c, x_l, c, li, cov_c, cov_l, self.params.sensors, fusion
+            )
         fused = fuse(x_c, x_l, self.params.sensors, fusion)
         if fused is None:
             return None
@@ -335,7 +349,15 @@ class ArtifactsMapper:
             cov += xi * xi * sym3(cov_c)
         if xi < 1 and cov_l is not None:
             cov += (1.0 - xi) ** 2 * sym3(cov_l)
-        return replace(fused, covariance=cov)
+        return Fused6(
+            _vec3(fused.centroid),
+            fused.radius,
+            fused.distance,
+            fused.sensors,
+            fused.weight,
+            fused.cross_radius,
+            upper(cov),
+        )
 
     def _checked(
         self,
@@ -437,19 +459,20 @@ class ArtifactsMapper:
         self,
         frame: Frame,
         det: Detection,
-        fused: FusedEstimate,
-        estimates: tuple[CentroidEstimate | None, CentroidEstimate | None],
+        fused: Fused6,
+        centroids: tuple[Vec3 | None, Vec3 | None],
         view: _View,
         partial: bool = False,
         detection_index: int = -1,
     ) -> Observation:
-        """The observation (map frame) of one fused estimate; ``estimates``: (X_C, X_L).
+        """The observation (map frame) of one fused estimate; ``centroids``: X_C and X_L
+        (camera frame, None where that sensor gave none) as floats.
 
         On Python floats (a few detections per frame: numpy's per-call overhead on
         3-vectors would be most of the cost), with the frame's poses from ``view``.
         """
-        x_c, x_l = estimates
-        centroid = _vec3(fused.centroid)
+        x_c, x_l = centroids
+        centroid = fused.centroid
         if self.params.fusion.surface_offset > 0:
             shift = surface_shift(fused, self.params.fusion)
             centroid = _surface_corrected(centroid, shift, view.L)
@@ -458,9 +481,7 @@ class ArtifactsMapper:
         if fused.covariance is not None:
             u = self.params.uncertainty
             s2 = (u.shape_fraction * fused.radius) ** 2
-            a, b, c, d, e, f = sym_add(
-                congruence(view.R, upper(fused.covariance)), view.pose.at(position)
-            )
+            a, b, c, d, e, f = sym_add(congruence(view.R, fused.covariance), view.pose.at(position))
             a, d, f = a + s2, d + s2, f + s2
             covariance = np.array([[a, b, c], [b, d, e], [c, e, f]])
         return Observation(
@@ -472,12 +493,8 @@ class ArtifactsMapper:
             distance=fused.distance,
             stamp=frame.stamp,
             score=det.score,
-            camera_centroid=None
-            if x_c is None
-            else np.array(_apply(view.R, view.t, _vec3(x_c.centroid))),
-            lidar_centroid=None
-            if x_l is None
-            else np.array(_apply(view.R, view.t, _vec3(x_l.centroid))),
+            camera_centroid=None if x_c is None else np.array(_apply(view.R, view.t, x_c)),
+            lidar_centroid=None if x_l is None else np.array(_apply(view.R, view.t, x_l)),
             partial=partial,
             detection_index=detection_index,
             covariance=covariance,

@@ -45,6 +45,9 @@ def _sensor_keys(sensors: frozenset) -> tuple[str, ...]:
 
 #: the upper triangle (xx, xy, xz, yy, yz, zz) of a symmetric 3 x 3 matrix
 _Sym6 = tuple[float, float, float, float, float, float]
+#: one windowed observation's weight ``w = 3 / tr S``, the six entries of ``w^2 S`` (upper
+#: triangle, computed once when it came) and ``S^-1`` (None: not positive definite)
+_InfoEntry = tuple[float, float, float, float, float, float, float, _Sym6 | None]
 
 
 def _xyz(p: object) -> tuple[float, float, float]:
@@ -118,11 +121,10 @@ class ArtifactTrack:
         self.mean_radius = 0.0  # the moving average of the radii: the association gate
         self.variance = 0.0
         self.view_angle = 0.0
-        #: per windowed observation: its weight 3 / tr S, S and S^-1 (upper triangles), or
-        #: None for all once one came without a covariance (then the moving average)
-        self.info_window: list[tuple[float, _Sym6, _Sym6 | None]] | None = (
-            [] if information else None
-        )
+        #: per windowed observation: its weight w = 3 / tr S, w^2 S and S^-1 (upper
+        #: triangles; :data:`_InfoEntry`), or None for all once one came without a
+        #: covariance (then the moving average)
+        self.info_window: list[_InfoEntry] | None = [] if information else None
         #: the standard error of the mean, upper triangle (xx, xy, xz, yy, yz, zz) [m^2];
         #: None without covariances (the radius gate applies)
         self.cov_mean: _Sym6 | None = None
@@ -222,25 +224,27 @@ class ArtifactTrack:
             S6 = _upper(obs.covariance)
         if len(info) >= self.size:
             del info[0]
-        info.append((3.0 / max(S6[0] + S6[3] + S6[5], 1e-12), S6, _sym_inverse(*S6)))
+        w = 3.0 / max(S6[0] + S6[3] + S6[5], 1e-12)
+        w2 = w * w  # w^2 S once, not at each of the N updates it stays in the window
+        a, b, c, d, e, f = S6
+        info.append((w, w2 * a, w2 * b, w2 * c, w2 * d, w2 * e, w2 * f, _sym_inverse(*S6)))
         wsum = mx = my = mz = 0.0
         p0 = p1 = p2 = p3 = p4 = p5 = 0.0
-        for (w, S, _), x in zip(info, self.window, strict=True):
+        for (w, q0, q1, q2, q3, q4, q5, _), x in zip(info, self.window, strict=True):
             wsum += w
             mx += w * x[0]
             my += w * x[1]
             mz += w * x[2]
-            w2 = w * w
-            p0 += w2 * S[0]
-            p1 += w2 * S[1]
-            p2 += w2 * S[2]
-            p3 += w2 * S[3]
-            p4 += w2 * S[4]
-            p5 += w2 * S[5]
+            p0 += q0
+            p1 += q1
+            p2 += q2
+            p3 += q3
+            p4 += q4
+            p5 += q5
         mx, my, mz = mx / wsum, my / wsum, mz / wsum
         ux, uy, uz = self.up
         hv = s = 0.0
-        for (_, _, inv), x in zip(info, self.window, strict=True):
+        for (_, _, _, _, _, _, _, inv), x in zip(info, self.window, strict=True):
             rx, ry, rz = x[0] - mx, x[1] - my, x[2] - mz
             along = rx * ux + ry * uy + rz * uz
             hv += rx * rx + ry * ry + rz * rz - along * along

@@ -25,6 +25,7 @@ Model (camera optical frame, ``u`` the unit viewing ray of the centroid, ``z`` i
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -221,6 +222,15 @@ def skew(v: FloatArray) -> FloatArray:
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
+@functools.lru_cache(maxsize=16)
+def _base_variances(rpy_deg: tuple[float, ...], xyz_m: tuple[float, ...]) -> tuple[Sym6, Sym6]:
+    """The base frame's diagonal rotation [rad^2] and translation [m^2] variances of
+    ``UncertaintyParams.pose_rpy_deg`` / ``pose_xyz_m`` (upper triangles; once per value)."""
+    rx, ry, rz = (math.radians(float(v)) ** 2 for v in rpy_deg)
+    tx, ty, tz = (float(v) ** 2 for v in xyz_m)
+    return (rx, 0.0, 0.0, ry, 0.0, rz), (tx, 0.0, 0.0, ty, 0.0, tz)
+
+
 class PoseNoise:
     """The robot pose's part of one frame's observations (:func:`pose_covariance`),
     prepared once per frame: the base origin and the map-frame covariance blocks.
@@ -239,7 +249,8 @@ class PoseNoise:
         pose_covariance_6: FloatArray | None = None,
     ) -> None:
         T = np.asarray(T_map_base, dtype=np.float64)
-        self.t: Vec3 = _vec3(T[:3, 3])
+        (r0, r1, r2, x), (r3, r4, r5, y), (r6, r7, r8, z) = T[:3].tolist()
+        self.t: Vec3 = (x, y, z)
         #: (3, 3) of translation-rotation (row-major), None without a (6, 6) covariance
         self.cross: Mat9 | None = None
         if pose_covariance_6 is not None:
@@ -249,12 +260,12 @@ class PoseNoise:
             c = C[:3, 3:].ravel().tolist()
             self.cross = (c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8])
             return
-        (r0, r1, r2), (r3, r4, r5), (r6, r7, r8) = T[:3, :3].tolist()
         R: Mat9 = (r0, r1, r2, r3, r4, r5, r6, r7, r8)
-        rx, ry, rz = (math.radians(float(v)) ** 2 for v in params.pose_rpy_deg)
-        self.rotation = congruence(R, (rx, 0.0, 0.0, ry, 0.0, rz))
-        tx, ty, tz = (float(v) ** 2 for v in params.pose_xyz_m)
-        self.translation = congruence(R, (tx, 0.0, 0.0, ty, 0.0, tz))
+        rotation, translation = _base_variances(
+            tuple(params.pose_rpy_deg), tuple(params.pose_xyz_m)
+        )
+        self.rotation = congruence(R, rotation)
+        self.translation = congruence(R, translation)
 
     def at(self, position: Vec3) -> Sym6:
         """What the pose uncertainty adds at a map-frame ``position`` [m^2]."""
