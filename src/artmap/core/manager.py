@@ -103,22 +103,30 @@ class ArtifactsManager:
         grid = self._index.grid(obs.class_name)
         if not grid:
             return None
-        if obs.covariance is not None and self.params.association == "mahalanobis":
-            if c6 is None:
-                c6 = _upper(obs.covariance)
-            return self._nearest_mahalanobis(obs, c6, px, py, pz)
         inv = self._index._inv
         fx, fy, fz = px * inv, py * inv, pz * inv
         ix, iy, iz = math.floor(fx), math.floor(fy), math.floor(fz)
         jx = ix + 1 if fx - ix >= 0.5 else ix - 1
         jy = iy + 1 if fy - iy >= 0.5 else iy - 1
         jz = iz + 1 if fz - iz >= 0.5 else iz - 1
+        get = grid.get
+        if obs.covariance is not None and self.params.association == "mahalanobis":
+            if c6 is None:
+                c6 = _upper(obs.covariance)
+            # the 2 x 2 x 2 cells' tracks (SpatialHash.candidates, inlined), in its order
+            tracks = [
+                track
+                for cx in (ix, jx)
+                for cy in (iy, jy)
+                for cz in (iz, jz)
+                for track in get((cx, cy, cz)) or ()
+            ]
+            return self._nearest_mahalanobis(obs, c6, px, py, pz, tracks)
         params = self.params
         r_min, r_max = params.min_association_radius, params.max_association_radius
         r_obs = obs.radius if params.use_observation_radius else -math.inf
         best: ArtifactTrack | None = None
         best_d2 = math.inf
-        get = grid.get
         for cx in (ix, jx):
             for cy in (iy, jy):
                 for cz in (iz, jz):
@@ -143,8 +151,10 @@ class ArtifactsManager:
         px: float,
         py: float,
         pz: float,
+        tracks: Iterable[ArtifactTrack] | None = None,
     ) -> ArtifactTrack | None:
-        """The same-class track of smallest ``d^T (S_obs + P_track)^-1 d`` under the gate.
+        """The same-class track of smallest ``d^T (S_obs + P_track)^-1 d`` under the gate
+        (among ``tracks``, the candidates; None: the spatial hash's).
 
         A track is a candidate when the Euclidean distance is at most
         ``min_association_radius``, or at most ``max_association_radius`` with the
@@ -158,7 +168,9 @@ class ArtifactsManager:
         r_obs = obs.radius if params.use_observation_radius else -math.inf
         best: ArtifactTrack | None = None
         best_m = math.inf
-        for track in self._index.candidates(obs.class_name, (px, py, pz)):
+        if tracks is None:
+            tracks = self._index.candidates(obs.class_name, (px, py, pz))
+        for track in tracks:
             mx, my, mz = track.mean
             dx, dy, dz = px - mx, py - my, pz - mz
             d2 = dx * dx + dy * dy + dz * dz
