@@ -403,6 +403,8 @@ def _fingerprint(items: list[Any]) -> bytes:
             return v.hex()
         if isinstance(v, (frozenset, set)):
             return repr(sorted(map(str, v)))
+        if isinstance(v, dict):  # sensor_counts: its key order follows string hashes
+            return repr(sorted(v.items()))
         return repr(v)
 
     return "".join(one(getattr(x, f)) + "|" for x in items for f in x.__dataclass_fields__).encode()
