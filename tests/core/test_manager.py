@@ -298,6 +298,37 @@ def test_standard_error_rule_makes_a_scattered_far_object_stable() -> None:
     assert not tight.is_stable(p)
 
 
+def _views(distances: list[float], spread: float = 0.2) -> ArtifactTrack:
+    """A track of views alternating +-spread across the ray (map y), each with that variance,
+    from the given distances [m]."""
+    cov = (0.01, spread**2, 0.01)
+    track = ArtifactTrack(1, replace(cobs(20.0, spread, cov=cov), distance=distances[0]), 10,
+                          information=True)  # fmt: skip
+    for k, d in enumerate(distances[1:], start=1):
+        y = spread if k % 2 == 0 else -spread
+        track.add(replace(cobs(20.0, y, cov=cov), distance=d))
+    return track
+
+
+def test_a_track_only_seen_far_needs_less_support() -> None:
+    # six views +-0.2 m: RMS spread 0.2 > rho / 2 = 0.15 (the RMS rule refuses); standard
+    # error sqrt(0.04 / 6) = 0.082 < 0.5 rho = 0.15, s = 1/3: only the support decides
+    p = inline(stable_min_support=8, stable_min_support_far=5, far_support_range=12.0)
+    far = _views([20.0, 18.5, 21.0, 19.0, 22.0, 20.0])
+    assert math.sqrt(far.variance) == pytest.approx(0.2)
+    assert far.consistency == pytest.approx(1 / 3)
+    assert far.min_distance == 18.5
+    assert far.is_stable(p)  # 6 >= 5, never seen from nearer than 12 m
+    assert not far.is_stable(inline(stable_min_support=8, stable_min_support_far=8))
+    # the same scatter seen from 3 m needs the full support (8): near views are many
+    assert not _views([3.0] * 6).is_stable(p)
+    # one view from 11.9 m makes it a near track, once and for all
+    assert not _views([20.0, 18.5, 11.9, 19.0, 22.0, 20.0]).is_stable(p)
+    assert _views([3.0] * 8).is_stable(p)
+    # four far views: below the far support too
+    assert not _views([20.0] * 4).is_stable(p)
+
+
 def test_mahalanobis_gate_widens_with_the_observation_covariance() -> None:
     m = ArtifactsManager(inline())
     m.update([cobs(10.0, cov=(0.0025, 0.0025, 0.0025))])  # sigma 5 cm: a near view's

@@ -64,6 +64,40 @@ def test_information_mean_and_standard_error_by_hand() -> None:
     assert yy == pytest.approx(0.008 * 20 / 6) and zz == pytest.approx(0.008 * 20 / 6)
 
 
+def test_all_views_position_keeps_the_close_views_the_window_forgot() -> None:
+    # views at x = 0 and 2 with variance 0.01 per axis (w = 3 / 0.03 = 100) and one at
+    # x = 1 with 0.04 (w = 3 / 0.12 = 25); a window of 2 holds the last two:
+    # window mean (25 * 1 + 100 * 2) / 125 = 1.8, all views (0 + 25 + 200) / 225 = 1.0
+    views = [(0.0, 0.01), (1.0, 0.04), (2.0, 0.01)]
+    tracks = [
+        ArtifactTrack(1, cobs(0.0, cov=(0.01,) * 3), window=2, information=True, all_views=a)
+        for a in (False, True)
+    ]
+    for t in tracks:
+        for x, v in views[1:]:
+            t.add(cobs(x, cov=(v,) * 3))
+    window, every = tracks
+    assert window.mean[0] == pytest.approx(1.8) and every.mean[0] == pytest.approx(1.8)
+    assert window.snapshot().position[0] == pytest.approx(1.8)
+    assert every.snapshot().position[0] == pytest.approx(1.0)
+    assert every.cumulative == pytest.approx([225.0, 225.0, 0.0, 225 * 0.5])
+    # a view without covariance: no weights for it, the window's moving average again
+    every.add(obs(4.0))
+    assert every.cumulative is None and every.position == every.mean
+
+
+def test_all_views_positions_merge_by_their_weights() -> None:
+    a = ArtifactTrack(1, cobs(0.0, cov=(0.01,) * 3), window=10, information=True, all_views=True)
+    b = ArtifactTrack(2, cobs(0.3, cov=(0.04,) * 3), window=10, information=True, all_views=True)
+    a.add(cobs(0.0, cov=(0.01,) * 3))  # weights: a 2 x 100, b 25
+    from artmap.core.merge import merge_overlapping
+
+    out, merges = merge_overlapping([a, b], 1.5)
+    assert merges == 1
+    assert out[0].position[0] == pytest.approx(25 * 0.3 / 225)  # 0.0333
+    assert out[0].snapshot().position[0] == pytest.approx(0.3 / 9)
+
+
 def test_covisibility_stamps_are_capped_to_the_newest(monkeypatch: pytest.MonkeyPatch) -> None:
     import artmap.core.merge as merge
     import artmap.core.tracks as tracks

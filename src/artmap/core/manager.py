@@ -225,6 +225,7 @@ class ArtifactsManager:
                         self.params.radius_statistic,
                         information,
                         self._unit_up,
+                        self.params.track_position == "all_views",
                     )
                     self._next_id += 1
                     index.insert(track)

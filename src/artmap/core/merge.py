@@ -92,7 +92,7 @@ def _merge_rounds(
 
     merges = 0
     while len(group) > 1:
-        xy = plane_coordinates(np.array([t.mean for t in group]), up)
+        xy = plane_coordinates(np.array([t.position for t in group]), up)
         radii = np.array([t.radius for t in group])
         r_max = float(reach(radii.max(keepdims=True), radii.max(keepdims=True))[0])
         pairs = cKDTree(xy).query_pairs(r=r_max, output_type="ndarray")
@@ -136,6 +136,16 @@ def _absorb(keep: ArtifactTrack, gone: ArtifactTrack) -> None:
     wa, wb = keep.n_obs, gone.n_obs
     w = wa + wb
     keep.mean = tuple((wa * a + wb * b) / w for a, b in zip(keep.mean, gone.mean, strict=True))  # type: ignore[assignment]
+    if keep.cumulative is not None and gone.cumulative is not None:
+        # every view of both: their precision-weighted mean
+        cum = [a + b for a, b in zip(keep.cumulative, gone.cumulative, strict=True)]
+        keep.cumulative = cum
+        keep.position = (cum[1] / cum[0], cum[2] / cum[0], cum[3] / cum[0])
+    else:
+        keep.cumulative = None
+        keep.position = tuple(  # type: ignore[assignment]
+            (wa * a + wb * b) / w for a, b in zip(keep.position, gone.position, strict=True)
+        )
     if keep.radius_stat != "mean":  # a bound on the extent: the larger one
         keep.radius = max(keep.radius, gone.radius)
     else:
@@ -147,6 +157,7 @@ def _absorb(keep: ArtifactTrack, gone: ArtifactTrack) -> None:
     keep.first_seen = min(keep.first_seen, gone.first_seen)
     keep.last_seen = max(keep.last_seen, gone.last_seen)
     keep.max_distance = max(keep.max_distance, gone.max_distance)
+    keep.min_distance = min(keep.min_distance, gone.min_distance)
     keep.stamps |= gone.stamps
     keep._cap_stamps()
     for k, v in gone.sensor_counts.items():

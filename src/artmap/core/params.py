@@ -140,6 +140,8 @@ LIMITS: dict[str, dict[str, Limit]] = {
         "stable_standard_error": Limit(0, 10, _POS),  # [x rho]
         "stable_consistency": Limit(0, 1e6, _POS),  # [mean normalised residual^2 / 3]
         "stable_min_support": Limit(1, 10_000),  # [observations]
+        "stable_min_support_far": Limit(1, 10_000),  # [observations]
+        "far_support_range": Limit(0, 10_000),  # [m]
     },
     "static_map": {
         "margin": Limit(0, 10),  # [m]
@@ -642,6 +644,13 @@ class ManagerParams:
             precision-weighted mean of its window (weights ``3 / tr S_i``, ``S_i`` the
             covariance of observation i) with its standard error, so a close view
             outweighs a far one; ``"moving_average"``: Eq. (7).
+        track_position: the position an artifact reports (the map, the final merge):
+            ``"all_views"`` the precision-weighted mean of every view it ever folded in
+            (same weights; a running sum, O(1) per view), ``"window"`` (default) the
+            window's mean above (the paper's Eq. 7 horizon). Association and stability
+            always use the window, so a track still follows what it sees; but a static
+            object's last N views are often the ones taken while the robot drives away
+            (farther, more oblique), and the window forgets the close ones.
         stable_standard_error, stable_consistency, stable_min_support: the second way
             to become stable with ``stability: standard_error`` (besides the RMS rule): at least
             ``stable_min_support`` observations in the window, the standard error of the
@@ -652,6 +661,13 @@ class ManagerParams:
             the observations' covariances (mean normalised residual squared per axis at
             most ``stable_consistency``). A far object whose views scatter by
             pose noise becomes stable this way; a track mixing two objects does not.
+        stable_min_support_far, far_support_range: the support that rule needs for a track
+            only ever seen from ``far_support_range`` [m] or farther (its nearest view; the
+            camera's depth is not trusted there, ``fusion.max_c`` 6 m, so it is a lidar
+            track): an object the robot only passes at 15-25 m is detected a handful of
+            times and its few scan points give fewer views still (the simulated warehouse:
+            2-8 lidar views of objects detected 5-12 times), so 8 never comes. Its standard
+            error and consistency are tested as any other's.
 
     ``artmap/sim/configs/paper.yaml`` sets the merge, radius, association, mean and
     stability fields back to the paper's behaviour (mean radius, factor 1.0, no
@@ -676,9 +692,12 @@ class ManagerParams:
     association: Literal["mahalanobis", "radius"] = "mahalanobis"
     gate_chi2: float = 11.34
     track_mean: Literal["information", "moving_average"] = "information"
+    track_position: Literal["window", "all_views"] = "window"
     stable_standard_error: float = 0.5
     stable_consistency: float = 2.0
     stable_min_support: int = 8
+    stable_min_support_far: int = 8
+    far_support_range: float = 12.0
 
     def __post_init__(self) -> None:
         if self.window < 2:

@@ -70,6 +70,7 @@ class ArtifactTrack:
         "class_name",
         "consistency",
         "cov_mean",
+        "cumulative",
         "first_seen",
         "horizontal_variance",
         "id",
@@ -78,7 +79,9 @@ class ArtifactTrack:
         "max_distance",
         "mean",
         "mean_radius",
+        "min_distance",
         "n_obs",
+        "position",
         "radius",
         "radius_stat",
         "sensor_counts",
@@ -99,6 +102,7 @@ class ArtifactTrack:
         radius_statistic: Literal["mean", "max", "upper_quartile"] = "mean",
         information: bool = False,
         up: tuple[float, float, float] = (0.0, 0.0, 1.0),
+        all_views: bool = False,
     ) -> None:
         self.radius_stat = radius_statistic
         self.up = up  # unit up axis of the map: the plane across it is the floor plan
@@ -117,6 +121,12 @@ class ArtifactTrack:
         self.sensor_counts: dict[str, int] = {}
         self.cell: tuple[str, int, int, int] | None = None
         self.mean = (0.0, 0.0, 0.0)
+        #: the reported position: ``mean`` (the window's), or with ``all_views`` the
+        #: precision-weighted mean of every view folded in (``cumulative``)
+        self.position = (0.0, 0.0, 0.0)
+        #: (sum w, sum w x, sum w y, sum w z) over every view, w = 3 / tr S; None: the
+        #: window's mean is reported (no ``all_views``, or a view without covariance)
+        self.cumulative: list[float] | None = [0.0, 0.0, 0.0, 0.0] if all_views else None
         self.radius = 0.0
         self.mean_radius = 0.0  # the moving average of the radii: the association gate
         self.variance = 0.0
@@ -135,6 +145,7 @@ class ArtifactTrack:
         #: the largest sensor-to-object distance (``Observation.distance``) of the
         #: observations folded in [m] (evaluation: the farthest correctly mapped object)
         self.max_distance = 0.0
+        self.min_distance = math.inf
         self._add(obs, *_xyz(obs.position))
 
     def _cap_stamps(self) -> None:
@@ -160,6 +171,8 @@ class ArtifactTrack:
         self.n_obs += 1
         if obs.distance > self.max_distance:
             self.max_distance = obs.distance
+        if obs.distance < self.min_distance:
+            self.min_distance = obs.distance
         stamp = obs.stamp
         self.stamps.add(stamp)
         if COVISIBILITY_STAMPS is not None and len(self.stamps) > 2 * COVISIBILITY_STAMPS:
@@ -198,6 +211,14 @@ class ArtifactTrack:
         self.view_angle = math.atan2(ss, sc)
         if self.info_window is not None:
             self._information_mean(obs, S6)
+        else:
+            self.cumulative = None
+        cum = self.cumulative
+        if cum is None:
+            self.position = self.mean
+        else:
+            w = cum[0]
+            self.position = (cum[1] / w, cum[2] / w, cum[3] / w)
 
     def _information_mean(self, obs: Observation, S6: _Sym6 | None = None) -> None:
         """The precision-weighted mean of the window and its standard error.
@@ -215,6 +236,7 @@ class ArtifactTrack:
         assert info is not None
         if obs.covariance is None:
             self.info_window = None  # mixed inputs: the moving average
+            self.cumulative = None
             self.cov_mean = None
             self.consistency = math.inf
             return
@@ -228,6 +250,13 @@ class ArtifactTrack:
         w2 = w * w  # w^2 S once, not at each of the N updates it stays in the window
         a, b, c, d, e, f = S6
         info.append((w, w2 * a, w2 * b, w2 * c, w2 * d, w2 * e, w2 * f, _sym_inverse(*S6)))
+        cum = self.cumulative
+        if cum is not None:  # every view's weight, for the all-views position
+            x_new = self.window[-1]
+            cum[0] += w
+            cum[1] += w * x_new[0]
+            cum[2] += w * x_new[1]
+            cum[3] += w * x_new[2]
         wsum = mx = my = mz = 0.0
         p0 = p1 = p2 = p3 = p4 = p5 = 0.0
         for (w, q0, q1, q2, q3, q4, q5, _), x in zip(info, self.window, strict=True):
@@ -283,7 +312,7 @@ class ArtifactTrack:
         if (
             params.stability != "standard_error"
             or self.cov_mean is None
-            or self.filled < params.stable_min_support
+            or self.filled < self._support_needed(params)
         ):
             return False
         # the standard error of the mean on the floor plan, from the window's own scatter:
@@ -296,12 +325,19 @@ class ArtifactTrack:
             and self.consistency <= params.stable_consistency
         )
 
+    def _support_needed(self, params: ManagerParams) -> int:
+        """Views the standard-error rule needs: fewer for a track never seen from nearer
+        than ``far_support_range`` (a far object passed at range gives only a few)."""
+        if self.min_distance >= params.far_support_range:
+            return params.stable_min_support_far
+        return params.stable_min_support
+
     def snapshot(self) -> Artifact:
         """An immutable copy of the current state."""
         return Artifact(
             id=self.id,
             class_name=self.class_name,
-            position=np.array(self.mean),
+            position=np.array(self.position),
             radius=self.radius,
             view_angle=self.view_angle,
             variance=self.variance,
