@@ -140,20 +140,22 @@ def _cell_ranges(dy: int, dz: int, reach: int, own: bool) -> np.ndarray:
     """(R, 2) key ranges ``[lo, hi)`` (relative to a cell's key) covering the cells within
     ``reach`` cells of a cell in a (., dy, dz) row-major grid: each column along z is one
     range of contiguous keys (the cells of a column are contiguous in key space, and so are
-    their points after the counting sort). The own column comes first (the cell itself
-    first when ``own``, else left out), then the other columns nearest first."""
+    their points after the counting sort). The own column comes first (one range with the
+    cell itself when ``own``, else two ranges without it), then the other columns nearest
+    first."""
     side = 2 * reach + 1
-    n = side * side - 1 + (3 if own else 2)
+    n = side * side - 1 + (1 if own else 2)
     out = np.empty((n, 2), dtype=np.int64)
     near = np.empty(side * side - 1, dtype=np.int64)
     cols = np.empty(side * side - 1, dtype=np.int64)
     j = 0
-    if own:
-        out[0, 0], out[0, 1] = 0, 1
+    if own:  # one range: fewer, longer loops cost less than a cap check after the cell alone
+        out[0, 0], out[0, 1] = -reach, reach + 1
         j = 1
-    out[j, 0], out[j, 1] = -reach, 0
-    out[j + 1, 0], out[j + 1, 1] = 1, reach + 1
-    j += 2
+    else:
+        out[0, 0], out[0, 1] = -reach, 0
+        out[1, 0], out[1, 1] = 1, reach + 1
+        j = 2
     m = 0
     for a in range(-reach, reach + 1):
         for b in range(-reach, reach + 1):
@@ -183,7 +185,7 @@ def _grid_cells(mins: np.ndarray, maxs: np.ndarray, inv: float, pad: float) -> f
 # are always within the radius, so a cell holding more than ``cap`` points needs no search
 # at all, the others search the 124 cells within 2 cells; used while the grid has at most
 # 16 N + 4096 cells (a compact cloud: one object). Else "coarse" cells of side radius (a
-# hair more): every point searches the 27 cells around it, own cell first; up to
+# hair more): every point searches the 27 cells around it, own column first; up to
 # 16 N + 4096 cells (a mask bleeding onto a wall metres behind: 5x fewer cells).
 _FINE = 1.0 / math.sqrt(3.0) * (1.0 - 1e-9)
 _COARSE = 1.0 + 1e-6
