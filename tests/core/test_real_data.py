@@ -581,3 +581,41 @@ def test_dining_per_view_centroids_agree_and_the_surface_correction_helps(
     assert dist(corrected).max() < 0.12
     assert dist(corrected).mean() < 0.5 * dist(plain).mean()
     assert dist(corrected).mean() < 0.5 * dist(medians).mean()
+
+
+@pytest.mark.parametrize("window", [2, 3])
+def test_dining_chair_all_views_position_beside_the_window(
+    dining: list[DiningView], window: int
+) -> None:
+    """The all-views position on real depth: a window shorter than the 5 views forgets the
+    first ones; the precision-weighted mean of all of them stays within 10 cm of the box
+    points' mean, and no farther from it than the window's mean."""
+    T_map_floor = invert_transform(_floor_frame())
+    errors = {}
+    for position in ("window", "all_views"):
+        mapper = Mapper(
+            config_from_dict(
+                {
+                    "sensors": "camera",
+                    "fusion": {"surface_offset": 0.0},
+                    "manager": {"stabilizer": "inline", "window": window,
+                                "track_position": position},
+                }
+            )
+        )  # fmt: skip
+        refs = []
+        for i, view in enumerate(dining):
+            frame = Frame(
+                stamp=(i + 1) * 1_000_000_000,
+                intrinsics=DINING_INTRINSICS,
+                T_map_camera=view.T_world_camera,
+                depth=view.depth_raw,
+                depth_scale=0.001,
+            )
+            assert len(mapper.process(frame, [Detection("chair", 0.9, view.seg_mask)])) == 1
+            refs.append(T_map_floor[:3, :3] @ _object_mean_floor(view) + T_map_floor[:3, 3])
+        (chair,) = mapper.finalize()
+        errors[position] = float(np.linalg.norm(chair.position - np.mean(refs, axis=0)))
+    # measured: window 2 0.111 m, window 3 0.101 m, all views 0.072 m
+    assert errors["all_views"] < 0.10
+    assert errors["all_views"] <= errors["window"] + 1e-9
