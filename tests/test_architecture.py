@@ -21,9 +21,10 @@ import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 
-#: modules anything may import: the errors, the version, and a leaf of io that
-#: imports only ``artmap.errors`` (safe YAML parsing; config and perception read files with it)
-SHARED = {"artmap.errors", "artmap._version", "artmap.io.yamlfile"}
+#: modules anything may import: the errors, the version, a leaf of io that imports only
+#: ``artmap.errors`` (safe YAML parsing; config and perception read files with it), and the
+#: start-up helpers (the GC pause, numba's set-up ahead: the CLI and the recording's mapping)
+SHARED = {"artmap.errors", "artmap._version", "artmap.io.yamlfile", "artmap._startup"}
 
 #: the library: each package may import itself, the shared modules and these
 LIBRARY: dict[str, set[str]] = {
