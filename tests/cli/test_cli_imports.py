@@ -68,3 +68,20 @@ def test_the_perception_names_resolve_lazily() -> None:
         "assert type(p.build_segmenter('null')).__name__ == 'NullSegmenter'\n"
     )
     assert "numba" in loaded  # the ONNX backend was imported: its kernels' module
+
+
+def test_the_onnx_backend_is_built_by_name_in_a_fresh_process(tmp_path) -> None:
+    # a lazy entry whose module registers itself when imported (fresh: nothing imported yet)
+    code = (
+        "import artmap.perception as p\n"
+        "from artmap.perception import PerceptionError\n"
+        "try:\n"
+        f"    p.build_segmenter('onnx', model={str(tmp_path / 'none.onnx')!r})\n"
+        "except Exception as exc:\n"
+        "    print(type(exc).__name__, 'not found' in str(exc))\n"
+        "print(p.available_segmenters())\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    lines = out.stdout.splitlines()
+    assert lines[0].split()[1] == "True" and lines[0].split()[0] != "KeyError"
+    assert lines[1] == "['instance-ids', 'null', 'onnx', 'ultralytics']"

@@ -145,7 +145,7 @@ def _factory(name: str) -> SegmenterFactory:
     if key in _LAZY:
         module, _, attr = _LAZY[key].partition(":")
         _REGISTRY[key] = getattr(importlib.import_module(module), attr)
-        del _LAZY[key]
+        _LAZY.pop(key, None)  # gone already if the module registered itself when imported
     try:
         return _REGISTRY[key]
     except KeyError:
