@@ -73,7 +73,7 @@ def test_frames_of_another_camera_model_are_not_mixed_into_the_sample() -> None:
 
 def test_disabled_or_without_both_sensors_it_does_nothing() -> None:
     on = ExtrinsicRefinementParams(enabled=True)
-    assert not ExtrinsicRefinementParams().enabled  # opt-in
+    assert ExtrinsicRefinementParams().enabled  # on by default since 2026-12-24
     assert isinstance(make_refiner(on, uses_both=True), DepthRefinement)
     assert isinstance(make_refiner(on, uses_both=False), NoRefinement)
     off = make_refiner(ExtrinsicRefinementParams(enabled=False), uses_both=True)
@@ -157,3 +157,43 @@ def test_the_fit_equals_refine_extrinsic_on_the_stacked_frames() -> None:
     assert r.fit is not None
     assert np.array_equal(r.fit.correction, expected.correction)
     assert r.fit.cost_after == expected.cost_after
+
+
+def test_the_background_fit_gives_the_same_correction_without_blocking_the_caller() -> None:
+    depth, K, pts = _corner_scene()
+    wrong = pts @ ERROR[:3, :3].T
+    inline, background = (
+        DepthRefinement(ExtrinsicRefinementParams(frames=3, every=1, background=b))
+        for b in (False, True)
+    )
+    for _ in range(3):
+        inline.offer(wrong, depth[0], K)
+        background.offer(wrong, depth[0], K)
+    assert inline.thread is None and inline.fit is not None
+    assert background.thread is not None and not background.wants_frames
+    background.offer(wrong, depth[0], K)  # while (or after) it fits: ignored
+    background.thread.join(timeout=60)
+    assert not background.thread.is_alive() and background.fit is not None
+    assert np.array_equal(background.correction, inline.correction)
+    assert _rotation_deg(background.correction @ ERROR) < 0.3
+
+
+def test_a_failing_background_fit_is_one_logged_line(
+    monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    import artmap.core.extrinsic_refinement as er
+
+    def broken(*a: object, **k: object) -> None:
+        raise FloatingPointError("no points")
+
+    monkeypatch.setattr(er, "refine_extrinsic", broken)
+    depth, K, pts = _corner_scene()
+    r = DepthRefinement(ExtrinsicRefinementParams(frames=1, every=1, background=True))
+    with caplog.at_level("WARNING", logger="artmap.core.extrinsic_refinement"):
+        r.offer(pts, depth[0], K)
+        assert r.thread is not None
+        r.thread.join(timeout=60)
+    assert r.correction is IDENTITY and r.fit is None and not r.wants_frames
+    assert [m for m in caplog.messages if "not refined" in m] == [
+        "lidar-camera extrinsic not refined (the fit failed: no points)"
+    ]

@@ -103,10 +103,12 @@ class DepthRefinement:
         self.correction: FloatArray = IDENTITY
         self.fit: ExtrinsicFit | None = None
         self._lock = threading.Lock()  # ``process`` may be called from several threads
+        #: the background fit (``params.background``), once started
+        self.thread: threading.Thread | None = None
 
     @property
     def wants_frames(self) -> bool:
-        return self.fit is None
+        return self.fit is None and self.thread is None
 
     def offer(
         self,
@@ -123,7 +125,7 @@ class DepthRefinement:
         depth_m: npt.NDArray[np.floating],
         intrinsics: CameraIntrinsics,
     ) -> None:
-        if self.fit is not None:
+        if self.fit is not None or self.thread is not None:
             return
         k = self._offered
         self._offered += 1
@@ -152,7 +154,14 @@ class DepthRefinement:
         self._points.append(one.points_camera[one.match().valid])
         self._kept += 1
         if self._kept >= self.params.frames:
-            self._fit()
+            if self.params.background:
+                # the sample is complete and nothing else writes it: the thread owns it
+                self.thread = threading.Thread(
+                    target=self._fit_in_background, name="artmap-extrinsic-fit", daemon=True
+                )
+                self.thread.start()
+            else:
+                self._fit()
 
     def _fit(self) -> None:
         p = self.params
@@ -167,10 +176,9 @@ class DepthRefinement:
             used = used.subset(np.arange(n) % math.ceil(n / p.max_points) == 0)
         fit = refine_extrinsic(used, max_angle_deg=p.max_angle_deg, max_shift_m=p.max_shift_m)
         self._points, self._depths, self._edges = [], None, None  # not needed after the fit
-        self.fit = fit
         gain = accepted_gain(fit)
         if gain >= p.min_gain:
-            self.correction = fit.correction
+            self.correction = fit.correction  # before ``fit``: a reader seeing it sees both
             log.info(
                 "lidar-camera extrinsic refined on %d frames (%d returns on depth): "
                 "%.2f deg, %.1f cm; depth residual %.4f -> %.4f (-%.0f %%)",
@@ -183,6 +191,14 @@ class DepthRefinement:
                 "%.1f cm) lowers the depth residual by %.0f %% only (min_gain %.0f %%)",
                 math.degrees(fit.angle_rad), 100 * fit.shift_m, 100 * gain, 100 * p.min_gain,
             )  # fmt: skip
+        self.fit = fit
+
+    def _fit_in_background(self) -> None:
+        """:meth:`_fit` in its thread: a failure is one logged line, the extrinsic stays."""
+        try:
+            self._fit()
+        except Exception as exc:  # a thread has no caller to raise to
+            log.warning("lidar-camera extrinsic not refined (the fit failed: %s)", exc)
 
 
 def accepted_gain(fit: ExtrinsicFit) -> float:

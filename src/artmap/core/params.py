@@ -322,22 +322,27 @@ class ExtrinsicRefinementParams:
     ``min_gain`` (a fraction) or more (3 %: on the six tuning runs a fit given the true
     extrinsic lowered it by 0-1 %, one given a 1 deg error by 12-19 %). A degree of
     rotation error moves a lidar return 35 cm at 20 m, so far objects' lidar centroids miss
-    the object without it. Off by default: on the
-    simulator's held-out seeds it takes a 1 deg error down to 0.1-0.4 deg but leaves the
-    maps as they were (benchmarks/experiment_targets.md), for about 2 s CPU once;
-    ``artmap doctor`` names the error and this switch. Recordings without depth keep the
+    the object without it. On by default since 2026-12-24: alone it left the simulator's
+    held-out seeds 5-6 as they were, but beside the far support and the all-views position
+    (``manager``) the warehouse's held-out seeds 7-8 are found 83.9 % without it and 87.5 %
+    with it (benchmarks/experiment_targets.md), for about 2 s CPU and 47 MB once; ``artmap
+    doctor`` names the error and this switch. Recordings without depth keep the
     extrinsic as given.
     """
 
     __pydantic_config__ = _STRICT
 
-    enabled: bool = False
+    enabled: bool = True
     frames: int = 30
     every: int = 3
     max_points: int = 30_000
     max_angle_deg: float = 3.0
     max_shift_m: float = 0.05
     min_gain: float = 0.03
+    #: fit in a background thread: a live mapper (the ROS node) does not stall for the
+    #: ~2 s fit; the frames mapped meanwhile use the extrinsic as given, so the map then
+    #: depends on timing (False: the fit runs in the call that keeps the last frame)
+    background: bool = False
 
     def __post_init__(self) -> None:
         _check_limits("extrinsic_refinement", self)
@@ -645,12 +650,15 @@ class ManagerParams:
             covariance of observation i) with its standard error, so a close view
             outweighs a far one; ``"moving_average"``: Eq. (7).
         track_position: the position an artifact reports (the map, the final merge):
-            ``"all_views"`` the precision-weighted mean of every view it ever folded in
-            (same weights; a running sum, O(1) per view), ``"window"`` (default) the
-            window's mean above (the paper's Eq. 7 horizon). Association and stability
+            ``"all_views"`` (default) the precision-weighted mean of every view it ever
+            folded in (same weights; a running sum, O(1) per view), ``"window"`` the
+            window's mean above (the paper's Eq. 7 horizon; ``paper.yaml``). Association and stability
             always use the window, so a track still follows what it sees; but a static
             object's last N views are often the ones taken while the robot drives away
-            (farther, more oblique), and the window forgets the close ones.
+            (farther, more oblique), and the window forgets the close ones. On the
+            simulator's held-out seeds the median error fell from 0.073-0.080 to 0.050-0.052
+            m (benchmarks/experiment_targets.md, "All-views position"); on the real dining
+            room's five views with a window of 2, from 0.111 to 0.072 m.
         stable_standard_error, stable_consistency, stable_min_support: the second way
             to become stable with ``stability: standard_error`` (besides the RMS rule): at least
             ``stable_min_support`` observations in the window, the standard error of the
@@ -692,11 +700,11 @@ class ManagerParams:
     association: Literal["mahalanobis", "radius"] = "mahalanobis"
     gate_chi2: float = 11.34
     track_mean: Literal["information", "moving_average"] = "information"
-    track_position: Literal["window", "all_views"] = "window"
+    track_position: Literal["window", "all_views"] = "all_views"
     stable_standard_error: float = 0.5
     stable_consistency: float = 2.0
     stable_min_support: int = 8
-    stable_min_support_far: int = 8
+    stable_min_support_far: int = 5
     far_support_range: float = 12.0
 
     def __post_init__(self) -> None:

@@ -3,7 +3,8 @@
 # final merge of same-class artifacts whose circles overlap (no co-visibility test, no
 # cross-class merge), the surface centroid left where it is, no camera/lidar
 # consistency test, fusion by the distance bands of Eq. 4-5 (no covariances), the
-# Euclidean association gate, the moving average of Eq. 7 and the RMS stability test,
+# Euclidean association gate, the moving average of Eq. 7 (the window's mean reported)
+# and the RMS stability test,
 # every mask with all its lidar points (no occlusion step between overlapping masks, the
 # returns on the occupancy map's walls kept, the lidar-camera extrinsic as given).
 # artmap's defaults differ there (artmap.core.params documents each); the rest is the
@@ -28,6 +29,7 @@ manager:
   merge_classes: false
   association: radius
   track_mean: moving_average
+  track_position: window
   stability: rms
 fusion:
   surface_offset: 0.0
