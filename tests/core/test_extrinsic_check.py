@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from artmap.core.extrinsic_check import LidarDepthSample, depth_edges, refine_extrinsic, rigid
 from artmap.core.geometry import backproject
@@ -71,3 +73,43 @@ def test_refine_recovers_a_rotation_and_leaves_a_right_extrinsic_alone() -> None
     assert math.degrees(fit.angle_rad) == pytest.approx(2.0, abs=0.3)
     assert fit.correction[0, 2] == pytest.approx(-math.sin(math.radians(2.0)), abs=0.005)
     assert fit.cost_after < 0.3 * fit.cost_before
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.integers(1, 12),
+    st.integers(1, 12),
+    st.integers(0, 2**32 - 1),
+    st.booleans(),
+)
+def test_the_compiled_3x3_median_is_scipys(h: int, w: int, seed: int, ties: bool) -> None:
+    from scipy import ndimage
+
+    from artmap.core._kernels import median3x3
+
+    rng = np.random.default_rng(seed)
+    image = (rng.integers(0, 4, (h, w)) if ties else rng.random((h, w)) * 9).astype(np.float32)
+    want = ndimage.median_filter(image, size=3, mode="nearest")
+    assert np.array_equal(median3x3(image), want)
+
+
+def test_depth_edges_with_the_compiled_median_as_with_scipys(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # a stack of two depth images with a step, a hole and a NaN: the refinement's
+    # smooth=3 (the compiled median) gives the edges scipy's median filter gives
+    from scipy import ndimage
+
+    import artmap.core._kernels as kernels
+
+    rng = np.random.default_rng(3)
+    depth = np.where(np.arange(64)[None, :] < 30, 2.0, 4.0) + rng.normal(0, 0.01, (2, 48, 64))
+    depth[0, 10:14, 40:45] = 0.0
+    depth[1, 20, 5] = np.nan
+    got = depth_edges(depth, smooth=3)
+    monkeypatch.setattr(
+        kernels, "median3x3", lambda im: ndimage.median_filter(im, size=3, mode="nearest")
+    )
+    assert np.array_equal(got, depth_edges(depth, smooth=3))
+    assert got[:, :, 29:31].all() and got[0, 10:14, 40:45].all()  # the step, the hole
+    assert not got[:, 30:40, 5:25].any()  # flat, noisy depth: no edge

@@ -48,7 +48,12 @@ def depth_edges(
     valid = np.isfinite(depth_m) & (depth_m > 0)
     d = np.where(valid, depth_m, 0.0).astype(np.float32)
     lead = (1,) * (d.ndim - 2)
-    if smooth > 1:
+    if smooth == 3 and d.size:  # the refinement's: compiled, the same values as scipy's
+        from artmap.core._kernels import median3x3
+
+        flat = d.reshape(-1, *d.shape[-2:])
+        d = np.stack([median3x3(image) for image in flat]).reshape(d.shape)
+    elif smooth > 1:
         d = ndimage.median_filter(d, size=(*lead, smooth, smooth), mode="nearest")
     second = np.zeros_like(d)  # 0 on the border rows / columns, where it is undefined
     second[..., 1:-1, :] = np.abs(d[..., :-2, :] + d[..., 2:, :] - 2.0 * d[..., 1:-1, :])
