@@ -242,6 +242,11 @@ def test_extrinsic_off_by_3_degrees(recording: Get) -> None:
     assert "about camera y (yaw)" in ext.message
     assert "check the TF camera_color_optical_frame -> lidar" in ext.message
     assert ext.details["relative_error_after"] < 0.8 * ext.details["relative_error_before"]
+    # whether artmap map's own refinement (3 deg / 5 cm by default) can take it
+    within = ext.details["correction_deg"] <= 3.0 and ext.details["correction_m"] <= 0.05
+    assert ("corrects this much itself" in ext.message) is within, ext.message
+    assert ("more than artmap map corrects itself (lidar.extrinsic_refinement: 3 deg, 5 cm"
+            in ext.message) is not within  # fmt: skip
     others = [c for c in report.checks if c.name != "extrinsic"]
     assert all(c.verdict == "ok" for c in others), _show(report)
 

@@ -663,12 +663,22 @@ def _check_extrinsic(ctx: _Context) -> Check:
 
         rv = Rotation.from_matrix(fit.correction[:3, :3]).as_rotvec()
         axis = _CAMERA_AXES[int(np.argmax(np.abs(rv)))]
+        from artmap.core.params import ExtrinsicRefinementParams
+
+        reach = ExtrinsicRefinementParams()  # what `artmap map` corrects by default
+        within = angle <= reach.max_angle_deg and fit.shift_m <= reach.max_shift_m
+        mapping = (
+            "artmap map corrects this much itself (lidar.extrinsic_refinement, on by default"
+            if within
+            else f"more than artmap map corrects itself (lidar.extrinsic_refinement: "
+            f"{reach.max_angle_deg:g} deg, {100 * reach.max_shift_m:g} cm"
+        )
         return Check("extrinsic", "fail", (
             f"{text}: the lidar-camera extrinsic looks off by {angle:.1f} deg (about camera "
             f"{axis}) and {100 * fit.shift_m:.1f} cm: correcting it takes the mean relative "
             f"error from {fit.cost_before:.1%} to {fit.cost_after:.1%}; check the TF "
-            f"{ctx.camera_frame} -> {ctx.lidar_frame}, or map with "
-            f"lidar.extrinsic_refinement.enabled: true (docs/calibration.md)"), details)  # fmt: skip
+            f"{ctx.camera_frame} -> {ctx.lidar_frame}; {mapping}; docs/calibration.md)"),
+            details)  # fmt: skip
     if abs(med) > 0.1:
         return Check("extrinsic", "warn", f"{text}: a {med:+.2f} m offset between the sensors",
                      details)  # fmt: skip
