@@ -194,6 +194,7 @@ def test_a_failing_background_fit_is_one_logged_line(
         assert r.thread is not None
         r.thread.join(timeout=60)
     assert r.correction is IDENTITY and r.fit is None and not r.wants_frames
+    assert r._depths is None and r._edges is None and r._points == []  # buffers given back
     assert [m for m in caplog.messages if "not refined" in m] == [
         "lidar-camera extrinsic not refined (the fit failed: no points)"
     ]

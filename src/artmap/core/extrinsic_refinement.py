@@ -198,6 +198,7 @@ class DepthRefinement:
         try:
             self._fit()
         except Exception as exc:  # a thread has no caller to raise to
+            self._points, self._depths, self._edges = [], None, None  # nor the 47 MB
             log.warning("lidar-camera extrinsic not refined (the fit failed: %s)", exc)
 
 
